@@ -1,0 +1,58 @@
+# mobman_ros: one venv, built from requirements.txt, and the commands that use it.
+#   make demo   - the main command (see README.md)
+#   make test   - ruff, then the whole pytest suite (fast and integration tests)
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := test
+
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip --disable-pip-version-check
+STAMP := $(VENV)/.installed
+
+# ROS environment for every recipe (see shared notes ros2-pip.md sections 1 and 5):
+# discovery stays on this machine, logs stay in the tree, and the only RMW is the default one.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_LOG_DIR := $(CURDIR)/.ros_log
+unexport ROS_LOCALHOST_ONLY RMW_IMPLEMENTATION
+# One BLAS thread: a numpy worker thread must not starve the rclpy executor of the 2 cores.
+export OPENBLAS_NUM_THREADS := 1
+
+.PHONY: venv test test-fast lint demo bench stress clean
+
+# The venv is rebuilt when the pins or the package metadata change. `pip install -e .` gives
+# the importable package and the console scripts but NOT the share/ data_files (PEP 660), so
+# code and tests read config/ from the source tree; `pip install .` or colcon install share/.
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PIP) install -q -r requirements.txt
+	$(PIP) install -q --no-deps -e .
+	touch $@
+
+venv: $(STAMP)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
+test: lint
+	$(PY) -m pytest -q test/
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not integration and not stress" test/
+
+# Issue 4 switches this to the ROS demo: $(PY) -m mobman_ros.demo
+demo: $(STAMP)
+	$(VENV)/bin/mobman-paper-table
+
+# Placeholder until the bench module exists.
+bench: $(STAMP)
+	$(PY) -m bench
+
+# -m stress overrides the default "-m 'not stress'" in pyproject.toml; exit 5 = none collected yet.
+stress: $(STAMP)
+	$(PY) -m pytest -q -m stress test/ || [ $$? -eq 5 ]
+
+# Keeps $(VENV): other work in this tree uses it. `rm -rf .venv` to rebuild it from scratch.
+clean:
+	rm -rf .ros_log build install log dist .pytest_cache .ruff_cache .hypothesis *.egg-info
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,0 +1,278 @@
+"""What every optimizer shares: the objective interface, the ranking rule, the records.
+
+The optimizers know nothing of the robot. They drive an :class:`Objective` through a
+batch of ``P`` real parameter vectors ``x: (P, D)`` inside ``[lower, upper]`` and read
+back an :class:`Evaluation` of three arrays. Lower cost is better.
+
+Ranking rule (shared by the GA and random search, eq 42's penalty):
+``penalised = cost + f_p`` with ``f_p = penalty_fraction * f_max`` for an individual that
+breaks a torque bound (eq 19), ``0`` otherwise, and ``+inf`` for an invalid one.
+``f_max`` is :func:`cost_ceiling` of the costs at hand: per generation in the GA's
+fitness, over the whole run for the candidate archive.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from mobman_ros.core.errors import ScenarioError
+
+# Relative margin by which f_max exceeds the least value keeping F > 0; see cost_ceiling.
+CEILING_MARGIN = 0.01
+
+
+@dataclass
+class Evaluation:
+    """One evaluated batch of ``P`` individuals.
+
+    ``cost: (P,)`` float, eq 21's f (lower is better), may be nan/inf where not valid;
+    ``valid: (P,)`` bool, kinematically feasible (bounds, no slip, no collision);
+    ``torque_ok: (P,)`` bool, the torque bounds of eq 19 hold.
+    """
+
+    cost: np.ndarray
+    valid: np.ndarray
+    torque_ok: np.ndarray
+
+
+class Objective(Protocol):
+    """Anything with bounds ``lower, upper: (D,)`` and a deterministic batch evaluation."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def evaluate(self, x: np.ndarray) -> Evaluation:
+        """Evaluate ``x: (P, D)``, every row within ``[lower, upper]``."""
+        ...
+
+
+@dataclass
+class GenerationRecord:
+    """One evaluated population (GA generation) or batch (random search).
+
+    ``best_cost``/``mean_cost``: best and mean cost over this batch's valid individuals
+    (nan if none); ``best_so_far``: cost of the run's best candidate under the ranking
+    rule after this batch (nan if none yet; it only decreases unless a torque violator
+    was best and the run's growing ``f_max`` pushes it behind a non-violator);
+    ``evaluations``: cumulative count; ``elapsed_s``: wall time since the run began.
+    """
+
+    generation: int
+    best_cost: float
+    mean_cost: float
+    best_so_far: float
+    valid_count: int
+    evaluations: int
+    elapsed_s: float
+
+
+@dataclass
+class Candidate:
+    """A valid individual: parameters ``x: (D,)``, its cost and whether torques hold."""
+
+    x: np.ndarray
+    cost: float
+    torque_ok: bool
+
+
+@dataclass
+class OptimizerResult:
+    """Outcome of a run.
+
+    ``candidates``: up to ``keep`` best distinct valid individuals of the whole run, best
+    first under the ranking rule; ``best`` is the first of them (None if nothing valid
+    was seen); ``history``: one record per evaluated batch; ``cancelled``: the run ended
+    because ``should_stop`` returned True.
+    """
+
+    best: Candidate | None
+    candidates: list[Candidate] = field(default_factory=list)
+    history: list[GenerationRecord] = field(default_factory=list)
+    evaluations: int = 0
+    cancelled: bool = False
+    elapsed_s: float = 0.0
+
+
+OnGeneration = Callable[[GenerationRecord], None]
+ShouldStop = Callable[[], bool]
+
+
+def usable(evaluation: Evaluation) -> np.ndarray:
+    """``(P,)`` bool: valid and with a finite cost (a valid but non-finite cost is invalid)."""
+    return np.asarray(evaluation.valid, dtype=bool) & np.isfinite(evaluation.cost)
+
+
+def cost_ceiling(cost: np.ndarray, valid: np.ndarray, penalty_fraction: float) -> float:
+    """``f_max`` of eq 42 for the valid entries of ``cost: (P,)``; nan if none is valid.
+
+    With ``c_max`` the largest valid cost and ``a = penalty_fraction`` (< 1):
+    ``f_max = (1 + CEILING_MARGIN) / (1 - a) * m`` where ``m = c_max`` if ``c_max > 0``,
+    else the spread ``c_max - c_min`` of the valid costs (or 1 if they are all equal).
+    The factor makes ``F = f_max - f - f_p`` strictly positive for every valid
+    individual, even the costliest torque violator: ``F >= CEILING_MARGIN * m > 0``.
+    The paper's costs (eq 21) are never negative, so ``m = c_max`` in practice.
+    """
+    mask = np.asarray(valid, dtype=bool) & np.isfinite(cost)
+    if not mask.any():
+        return math.nan
+    good = np.asarray(cost, dtype=float)[mask]
+    c_max, c_min = float(good.max()), float(good.min())
+    if c_max > 0:
+        scale = c_max
+    elif c_max > c_min:
+        scale = c_max - c_min
+    else:
+        scale = 1.0
+    return (1.0 + CEILING_MARGIN) / (1.0 - penalty_fraction) * scale
+
+
+def penalised_cost(
+    cost: np.ndarray, valid: np.ndarray, torque_ok: np.ndarray, torque_penalty: float
+) -> np.ndarray:
+    """The ranking key ``(P,)``: ``cost + torque_penalty`` where torques break, +inf if invalid.
+
+    ``torque_penalty`` is ``f_p = penalty_fraction * f_max`` (eq 42).
+    """
+    cost = np.asarray(cost, dtype=float)
+    valid = np.asarray(valid, dtype=bool) & np.isfinite(cost)
+    out = np.where(np.asarray(torque_ok, dtype=bool), cost, cost + torque_penalty)
+    return np.where(valid, out, np.inf)
+
+
+class CandidateArchive:
+    """The ``keep`` best distinct valid individuals seen in a run (a record only).
+
+    Because the run's ``f_max`` (hence the torque penalty) only grows, the archive keeps
+    the ``keep`` cheapest torque-abiding and the ``keep`` cheapest torque-violating
+    individuals apart; the overall best ``keep`` under any penalty are among them, and
+    :meth:`ranked` merges them with the penalty of the whole run.
+    """
+
+    def __init__(self, dimension: int, keep: int, penalty_fraction: float) -> None:
+        if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
+            raise ScenarioError(f"keep must be an integer >= 1, got {keep!r}")
+        self.keep = keep
+        self.penalty_fraction = penalty_fraction
+        self._x = {ok: np.empty((0, dimension)) for ok in (True, False)}
+        self._cost = {ok: np.empty(0) for ok in (True, False)}
+        self._c_min = math.inf
+        self._c_max = -math.inf
+
+    def add(self, x: np.ndarray, evaluation: Evaluation) -> None:
+        """Merge the valid rows of ``x: (P, D)`` evaluated as ``evaluation``."""
+        mask = usable(evaluation)
+        if not mask.any():
+            return
+        cost = np.asarray(evaluation.cost, dtype=float)
+        self._c_min = min(self._c_min, float(cost[mask].min()))
+        self._c_max = max(self._c_max, float(cost[mask].max()))
+        torque_ok = np.asarray(evaluation.torque_ok, dtype=bool)
+        for ok in (True, False):
+            rows = mask & (torque_ok == ok)
+            if not rows.any():
+                continue
+            xs = np.concatenate([self._x[ok], x[rows]])
+            cs = np.concatenate([self._cost[ok], cost[rows]])
+            _, first = np.unique(xs, axis=0, return_index=True)
+            order = first[np.argsort(cs[first], kind="stable")][: self.keep]
+            self._x[ok], self._cost[ok] = xs[order], cs[order]
+
+    @property
+    def torque_penalty(self) -> float:
+        """``f_p`` of the whole run so far (0 before anything valid was seen)."""
+        if self._c_max == -math.inf:
+            return 0.0
+        ceiling = cost_ceiling(
+            np.array([self._c_min, self._c_max]), np.ones(2, bool), self.penalty_fraction
+        )
+        return self.penalty_fraction * ceiling
+
+    def ranked(self) -> list[Candidate]:
+        """Up to ``keep`` candidates, best first under the ranking rule."""
+        xs = np.concatenate([self._x[True], self._x[False]])
+        cs = np.concatenate([self._cost[True], self._cost[False]])
+        ok = np.concatenate([np.ones(len(self._cost[True]), bool),
+                             np.zeros(len(self._cost[False]), bool)])
+        key = penalised_cost(cs, np.ones(len(cs), bool), ok, self.torque_penalty)
+        order = np.argsort(key, kind="stable")[: self.keep]
+        return [Candidate(x=xs[i].copy(), cost=float(cs[i]), torque_ok=bool(ok[i]))
+                for i in order]
+
+    def best_cost(self) -> float:
+        """Cost of the current best candidate, nan if none."""
+        ranked = self.ranked()
+        return ranked[0].cost if ranked else math.nan
+
+
+def checked_bounds(objective: Objective) -> tuple[np.ndarray, np.ndarray]:
+    """``lower, upper: (D,)`` of ``objective`` as float arrays; refuses malformed bounds."""
+    lower = np.asarray(objective.lower, dtype=float)
+    upper = np.asarray(objective.upper, dtype=float)
+    if lower.ndim != 1 or lower.shape != upper.shape or lower.size == 0:
+        raise ScenarioError(
+            f"objective bounds must be two (D,) arrays with D >= 1, got shapes "
+            f"{lower.shape} and {upper.shape}"
+        )
+    if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+        raise ScenarioError("objective bounds must be finite")
+    if np.any(lower > upper):
+        bad = np.flatnonzero(lower > upper).tolist()
+        raise ScenarioError(f"objective bounds need lower <= upper; broken at parameters {bad}")
+    return lower, upper
+
+
+def checked_evaluation(evaluation: Evaluation, count: int) -> Evaluation:
+    """The three fields of ``evaluation`` as ``(count,)`` float/bool arrays, or ScenarioError."""
+    cost = np.asarray(evaluation.cost, dtype=float)
+    valid = np.asarray(evaluation.valid, dtype=bool)
+    torque_ok = np.asarray(evaluation.torque_ok, dtype=bool)
+    for name, value in (("cost", cost), ("valid", valid), ("torque_ok", torque_ok)):
+        if value.shape != (count,):
+            raise ScenarioError(
+                f"objective returned {name} of shape {value.shape}, expected ({count},)"
+            )
+    return Evaluation(cost=cost, valid=valid, torque_ok=torque_ok)
+
+
+def batch_record(
+    generation: int,
+    evaluation: Evaluation,
+    archive: CandidateArchive,
+    evaluations: int,
+    elapsed_s: float,
+) -> GenerationRecord:
+    """The history record of one evaluated batch (after ``archive.add`` of that batch)."""
+    mask = usable(evaluation)
+    good = evaluation.cost[mask]
+    return GenerationRecord(
+        generation=generation,
+        best_cost=float(good.min()) if good.size else math.nan,
+        mean_cost=float(good.mean()) if good.size else math.nan,
+        best_so_far=archive.best_cost(),
+        valid_count=int(mask.sum()),
+        evaluations=evaluations,
+        elapsed_s=elapsed_s,
+    )
+
+
+__all__ = [
+    "Candidate",
+    "CandidateArchive",
+    "Evaluation",
+    "GenerationRecord",
+    "Objective",
+    "OnGeneration",
+    "OptimizerResult",
+    "ShouldStop",
+    "batch_record",
+    "checked_bounds",
+    "checked_evaluation",
+    "cost_ceiling",
+    "penalised_cost",
+    "usable",
+]

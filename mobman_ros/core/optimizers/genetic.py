@@ -1,0 +1,357 @@
+"""The paper's genetic algorithm (section 4), for any bounded real-parameter objective.
+
+Genome (eq 40): ``D`` parameters of ``bits_per_parameter`` bits each, concatenated in
+parameter order, each a plain-binary (not Gray; the paper's) fixed-point number, most
+significant bit first, mapped linearly onto ``[lower, upper]``: all zeros -> lower,
+all ones -> upper. A population is an ``(n, D * bits)`` uint8 matrix of 0/1.
+
+One generation: evaluate -> fitness (eq 42) -> linear fitness scaling (Goldberg) ->
+stochastic remainder selection without replacement -> single-point crossover of random
+pairs (p_c) -> bitwise mutation (p_m) -> random immigration (random rows of the new
+population replaced by fresh random genomes, which thus enter unmixed). The paper keeps
+no elite and neither do we: the best-ever individual and the candidate archive are a
+record only, the population is never altered by them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.optimizers.base import (
+    CandidateArchive,
+    Evaluation,
+    Objective,
+    OnGeneration,
+    OptimizerResult,
+    ShouldStop,
+    batch_record,
+    checked_bounds,
+    checked_evaluation,
+    cost_ceiling,
+    usable,
+)
+
+# name: (integer?, lower, upper, lower inclusive, upper inclusive)
+_RANGES: dict[str, tuple[bool, float, float, bool, bool]] = {
+    "population_size": (True, 2, 100_000, True, True),
+    "generations": (True, 1, 100_000, True, True),
+    "crossover_probability": (False, 0.0, 1.0, True, True),
+    "mutation_probability": (False, 0.0, 1.0, True, True),
+    "bits_per_parameter": (True, 1, 32, True, True),
+    "immigration_fraction": (False, 0.0, 1.0, True, True),
+    "scaling_multiple": (False, 1.0, 10.0, False, True),
+    "penalty_fraction": (False, 0.0, 1.0, True, False),
+    "seed": (True, 0, 2**63 - 1, True, True),
+}
+
+
+@dataclass(frozen=True)
+class GeneticSettings:
+    """GA parameters; defaults are the paper's typical set (section 5) and eq 42's f_max/20.
+
+    ``generations`` counts evaluated populations (generation 0 is the random initial
+    one), so a run makes ``population_size * generations`` evaluations.
+    ``scaling_multiple``: the best individual's expected copies after linear scaling.
+    ``immigration_fraction``: share of each new population replaced by random genomes.
+    ``penalty_fraction``: torque penalty ``f_p = penalty_fraction * f_max`` (eq 42).
+    """
+
+    population_size: int = 50
+    generations: int = 40
+    crossover_probability: float = 0.8
+    mutation_probability: float = 0.03
+    bits_per_parameter: int = 10
+    immigration_fraction: float = 0.1
+    scaling_multiple: float = 2.0
+    penalty_fraction: float = 0.05
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name, (integer, lo, hi, lo_in, hi_in) in _RANGES.items():
+            value = getattr(self, name)
+            allowed = f"{'[' if lo_in else '('}{lo}, {hi}{']' if hi_in else ')'}"
+            kind = "an integer" if integer else "a number"
+            numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not numeric or (integer and not isinstance(value, int)):
+                raise ScenarioError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
+            inside = (value >= lo if lo_in else value > lo) and (
+                value <= hi if hi_in else value < hi
+            )
+            if not (math.isfinite(value) and inside):
+                raise ScenarioError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
+            if not integer:
+                object.__setattr__(self, name, float(value))
+
+    @property
+    def immigrant_count(self) -> int:
+        """Genomes replaced by immigrants per generation: nearest integer, halves up."""
+        return int(math.floor(self.immigration_fraction * self.population_size + 0.5))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form, the inverse of :meth:`from_dict`."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any] | None) -> GeneticSettings:
+        """Build from a mapping of overrides; unknown keys are refused by name.
+
+        Integral floats (``50.0``) are accepted for the integer fields.
+        """
+        values = dict(values or {})
+        unknown = sorted(set(values) - set(_RANGES))
+        if unknown:
+            raise ScenarioError(
+                f"unknown ga parameter(s) {unknown}; expected some of {sorted(_RANGES)}"
+            )
+        for name, value in values.items():
+            integral_float = isinstance(value, float) and value.is_integer()
+            if _RANGES[name][0] and integral_float:
+                values[name] = int(value)
+        return cls(**values)
+
+
+def decode(
+    genomes: np.ndarray, lower: np.ndarray, upper: np.ndarray, bits_per_parameter: int
+) -> np.ndarray:
+    """Real parameters ``(n, D)`` of binary genomes ``(n, D * bits)`` (eq 40).
+
+    Parameter ``d`` is bits ``[d * bits, (d + 1) * bits)``, plain binary, MSB first:
+    integer ``k`` in ``[0, 2**bits - 1]`` maps to ``lower + (upper - lower) k / (2**bits - 1)``.
+    """
+    genomes = np.asarray(genomes)
+    n = genomes.shape[0]
+    dimension = lower.size
+    if genomes.shape[1:] != (dimension * bits_per_parameter,):
+        raise ScenarioError(
+            f"genomes must be (n, {dimension * bits_per_parameter}), got {genomes.shape}"
+        )
+    weights = 2.0 ** np.arange(bits_per_parameter - 1, -1, -1)
+    k = genomes.reshape(n, dimension, bits_per_parameter).astype(float) @ weights
+    t = k / (2.0**bits_per_parameter - 1.0)
+    return np.clip(lower * (1.0 - t) + upper * t, lower, upper)
+
+
+def encode(
+    x: np.ndarray, lower: np.ndarray, upper: np.ndarray, bits_per_parameter: int
+) -> np.ndarray:
+    """Genomes ``(n, D * bits)`` uint8 of parameters ``x: (n, D)``, nearest fixed-point value."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    span = np.where(upper > lower, upper - lower, 1.0)
+    top = 2**bits_per_parameter - 1
+    k = np.rint(np.clip((x - lower) / span, 0.0, 1.0) * top).astype(np.int64)
+    shifts = np.arange(bits_per_parameter - 1, -1, -1)
+    bits = (k[..., None] >> shifts) & 1
+    return bits.reshape(x.shape[0], -1).astype(np.uint8)
+
+
+def fitness(evaluation: Evaluation, penalty_fraction: float) -> np.ndarray:
+    """Eq 42: ``F = f_max - f - f_p`` per individual ``(P,)``; 0 for invalid ones.
+
+    ``f_max`` is :func:`cost_ceiling` of this population's valid costs (a little above
+    the largest, so every valid ``F > 0``); ``f_p = penalty_fraction * f_max`` where a
+    torque bound breaks, else 0.
+    """
+    valid = usable(evaluation)
+    f_max = cost_ceiling(evaluation.cost, valid, penalty_fraction)
+    if math.isnan(f_max):
+        return np.zeros(valid.shape)
+    penalty = np.where(np.asarray(evaluation.torque_ok, dtype=bool), 0.0,
+                       penalty_fraction * f_max)
+    cost = np.where(valid, evaluation.cost, 0.0)
+    return np.where(valid, f_max - cost - penalty, 0.0)
+
+
+def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
+    """Goldberg's linear fitness scaling ``F' = a F + b`` of the positive entries of ``raw``.
+
+    Over the entries with ``F > 0`` (valid individuals; zeros stay zero): the mean is
+    kept and the maximum becomes ``multiple * mean``; where that would drive the
+    minimum below 0, the scaling is instead the steepest that maps the minimum to 0
+    (still keeping the mean). ``raw: (P,)`` non-negative, returns ``(P,)``.
+    """
+    raw = np.asarray(raw, dtype=float)
+    live = raw > 0
+    if not live.any():
+        return np.zeros_like(raw)
+    f = raw[live]
+    avg, f_max, f_min = float(f.mean()), float(f.max()), float(f.min())
+    if f_max - avg <= 1e-12 * abs(avg):
+        return raw.copy()
+    if f_min > (multiple * avg - f_max) / (multiple - 1.0):
+        delta = f_max - avg
+        a = (multiple - 1.0) * avg / delta
+        b = avg * (f_max - multiple * avg) / delta
+    else:
+        delta = avg - f_min
+        a = avg / delta
+        b = -f_min * avg / delta
+    out = np.zeros_like(raw)
+    out[live] = np.maximum(a * f + b, 0.0)
+    return out
+
+
+def stochastic_remainder_selection(
+    fitness: np.ndarray, n: int, rng: np.random.Generator
+) -> np.ndarray:
+    """Indices ``(n,)`` into ``fitness: (P,)`` by stochastic remainder sampling w/o replacement.
+
+    Expected copies ``e_i = n F_i / sum(F)`` (``F_i / mean(F)`` when ``n == P``):
+    ``floor(e_i)`` copies deterministically, then the remaining places go to the
+    fractional parts ``r_i = e_i - floor(e_i)``, each individual winning at most one
+    extra copy, with probability exactly ``r_i``. The extra copies are drawn in one pass
+    by systematic sampling over a random permutation (pointers spaced 1 apart over the
+    fractional parts laid end to end), which fills the population exactly; Goldberg's
+    sequential coin-flip loop has the same intent but slightly favours early and large
+    fractions. All-zero fitness: ``n`` uniform random choices. Returned in random order.
+    """
+    fitness = np.asarray(fitness, dtype=float)
+    if fitness.ndim != 1 or fitness.size == 0:
+        raise ScenarioError(f"fitness must be a non-empty (P,) array, got shape {fitness.shape}")
+    if not np.all(np.isfinite(fitness)) or np.any(fitness < 0):
+        raise ScenarioError("fitness must be finite and >= 0 for selection")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ScenarioError(f"selection count n must be an integer >= 0, got {n!r}")
+    total = fitness.sum()
+    if total <= 0:
+        return rng.integers(0, fitness.size, size=n)
+    expected = n * fitness / total
+    counts = np.floor(expected).astype(np.int64)
+    remaining = int(n - counts.sum())
+    if remaining > 0:
+        order = rng.permutation(fitness.size)
+        edges = np.cumsum(expected[order] - counts[order])
+        edges *= remaining / edges[-1]
+        edges[-1] = remaining
+        pointers = rng.random() + np.arange(remaining)
+        winners = order[np.searchsorted(edges, pointers, side="right")]
+        counts[winners] += 1
+    return rng.permutation(np.repeat(np.arange(fitness.size), counts))
+
+
+def immigrate(genomes: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """Copy of ``genomes (n, L)`` with ``count`` random rows replaced by random genomes."""
+    out = genomes.copy()
+    if count > 0:
+        rows = rng.choice(genomes.shape[0], size=count, replace=False)
+        out[rows] = rng.integers(0, 2, size=(count, genomes.shape[1]), dtype=np.uint8)
+    return out
+
+
+def single_point_crossover(
+    genomes: np.ndarray, probability: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Children ``(n, L)`` of the pairs (rows 0-1, 2-3, ...) of ``genomes (n, L)``.
+
+    Each pair crosses with ``probability``: a cut ``c`` uniform in ``[1, L - 1]``, and
+    the children are ``head_c(A) + tail_c(B)`` and ``head_c(B) + tail_c(A)``. An odd
+    last row and uncrossed pairs pass unchanged. Pair the rows at random beforehand.
+    """
+    out = genomes.copy()
+    pairs, length = genomes.shape[0] // 2, genomes.shape[1]
+    if pairs == 0 or length < 2:
+        return out
+    first, second = genomes[0 : 2 * pairs : 2], genomes[1 : 2 * pairs : 2]
+    crossed = rng.random(pairs) < probability
+    cut = rng.integers(1, length, size=pairs)
+    tail = (np.arange(length)[None, :] >= cut[:, None]) & crossed[:, None]
+    out[0 : 2 * pairs : 2] = np.where(tail, second, first)
+    out[1 : 2 * pairs : 2] = np.where(tail, first, second)
+    return out
+
+
+def mutate(genomes: np.ndarray, probability: float, rng: np.random.Generator) -> np.ndarray:
+    """Copy of ``genomes (n, L)`` with each bit flipped independently with ``probability``."""
+    flips = rng.random(genomes.shape) < probability
+    return genomes ^ flips.astype(genomes.dtype)
+
+
+def next_population(
+    genomes: np.ndarray,
+    evaluation: Evaluation,
+    settings: GeneticSettings,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """The new ``(n, L)`` population from an evaluated one (sections 4b-4e)."""
+    n = genomes.shape[0]
+    scaled = scale_fitness(fitness(evaluation, settings.penalty_fraction),
+                           settings.scaling_multiple)
+    pool = genomes[stochastic_remainder_selection(scaled, n, rng)]  # random order: pairs
+    pool = single_point_crossover(pool, settings.crossover_probability, rng)
+    pool = mutate(pool, settings.mutation_probability, rng)
+    return immigrate(pool, settings.immigrant_count, rng)
+
+
+def run_genetic(
+    objective: Objective,
+    settings: GeneticSettings | None = None,
+    *,
+    on_generation: OnGeneration | None = None,
+    should_stop: ShouldStop | None = None,
+    keep: int = 10,
+) -> OptimizerResult:
+    """Minimise ``objective`` by the paper's GA; reproducible by ``settings.seed``.
+
+    ``should_stop()`` is asked before every population evaluation; when it returns
+    True the run ends with ``cancelled=True`` and what it has. ``on_generation`` gets
+    each generation's record right after its evaluation. ``keep``: size of the
+    candidate archive. The archive is a record only (no elitism, as in the paper).
+    """
+    settings = GeneticSettings() if settings is None else settings
+    if not isinstance(settings, GeneticSettings):
+        raise ScenarioError(f"settings must be GeneticSettings, got {type(settings).__name__}")
+    lower, upper = checked_bounds(objective)
+    rng = np.random.default_rng(settings.seed)
+    n, bits = settings.population_size, settings.bits_per_parameter
+    archive = CandidateArchive(lower.size, keep, settings.penalty_fraction)
+    start = time.perf_counter()
+    genomes = rng.integers(0, 2, size=(n, lower.size * bits), dtype=np.uint8)
+    history = []
+    evaluations = 0
+    cancelled = False
+    for generation in range(settings.generations):
+        if should_stop is not None and should_stop():
+            cancelled = True
+            break
+        x = decode(genomes, lower, upper, bits)
+        evaluation = checked_evaluation(objective.evaluate(x), n)
+        evaluations += n
+        archive.add(x, evaluation)
+        record = batch_record(generation, evaluation, archive, evaluations,
+                              time.perf_counter() - start)
+        history.append(record)
+        if on_generation is not None:
+            on_generation(record)
+        if generation + 1 < settings.generations:
+            genomes = next_population(genomes, evaluation, settings, rng)
+    candidates = archive.ranked()
+    return OptimizerResult(
+        best=candidates[0] if candidates else None,
+        candidates=candidates,
+        history=history,
+        evaluations=evaluations,
+        cancelled=cancelled,
+        elapsed_s=time.perf_counter() - start,
+    )
+
+
+__all__ = [
+    "GeneticSettings",
+    "decode",
+    "encode",
+    "fitness",
+    "immigrate",
+    "mutate",
+    "next_population",
+    "run_genetic",
+    "scale_fitness",
+    "single_point_crossover",
+    "stochastic_remainder_selection",
+]

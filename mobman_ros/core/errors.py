@@ -1,0 +1,25 @@
+"""The core's documented input errors.
+
+Every refusal of bad input raised by ``mobman_ros.core`` is a ``PlanningInputError``
+(a ``ValueError``), so callers (CLI, nodes) can catch one type and report its message.
+"""
+
+
+class PlanningInputError(ValueError):
+    """Input to the planner is malformed or cannot be planned; the message says why."""
+
+
+class ScenarioError(PlanningInputError):
+    """A scenario, path or parameter set is malformed (missing key, NaN, wrong type...)."""
+
+
+class PolygonError(PlanningInputError):
+    """An obstacle polygon is degenerate, self-intersecting or non-finite."""
+
+
+class UnreachableError(PlanningInputError):
+    """The end-effector path cannot be reached by the arm from the platform."""
+
+
+class CollisionError(PlanningInputError):
+    """The start state puts the platform footprint on an obstacle."""

@@ -1,0 +1,133 @@
+"""Plan a scenario: optimizer over the problem, then a finely sampled, checked plan.
+
+The optimizer ranks individuals on the via-points (the paper's method). The best
+candidates are then sampled every ``output_dt`` and checked against every MODEL.md
+invariant; the first that passes becomes the plan, so a published plan is always valid.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from mobman_ros.core.invariants import plan_violations
+from mobman_ros.core.kinematics import manipulability
+from mobman_ros.core.optimizers import OPTIMIZERS
+from mobman_ros.core.optimizers.base import Candidate, GenerationRecord, OptimizerResult
+from mobman_ros.core.plan import Plan
+from mobman_ros.core.problem import PlanningProblem
+from mobman_ros.core.scenario import Scenario
+
+
+@dataclass
+class PlanResult:
+    """Outcome of one planning request.
+
+    plan: the checked plan, or None when no candidate passed (``message`` says why);
+    wall_time_s: optimizer plus sampling time.
+    """
+
+    plan: Plan | None
+    message: str
+    optimizer: OptimizerResult
+    wall_time_s: float
+
+    @property
+    def feasible(self) -> bool:
+        return self.plan is not None
+
+
+def sample_times(duration: float, output_dt: float) -> np.ndarray:
+    """Sample times 0, dt, 2 dt, ... and exactly ``duration`` at the end (s)."""
+    count = int(np.floor(duration / output_dt + 1e-9))
+    times = np.arange(count + 1) * output_dt
+    if duration - times[-1] > 1e-9 * max(1.0, duration):
+        times = np.append(times, duration)
+    times[-1] = duration
+    return times
+
+
+def build_plan(
+    problem: PlanningProblem, candidate: Candidate, history: list[GenerationRecord]
+) -> Plan:
+    """Sample one candidate every ``output_dt`` into a plan with its via-point metrics."""
+    scenario = problem.scenario
+    times = sample_times(scenario.duration, scenario.output_dt)
+    motion = problem.sample(candidate.x, times)
+    figures = problem.evaluate(candidate.x[None, :])
+    metrics = {
+        "total_torque": float(figures.total_torque[0]),
+        "manipulability_sum": float(figures.manipulability_sum[0]),
+        "cost": float(figures.cost[0]),
+        "eps": scenario.eps,
+        "lam": scenario.lam,
+        "feasible": bool(figures.valid[0] and np.all(motion.valid)),
+        "torque_within_limits": bool(figures.torque_ok[0]),
+        "regenerated_via_points": int(figures.repaired[0]),
+        "parameters": candidate.x.tolist(),
+        "max_manipulability": problem.max_manipulability,
+    }
+    return Plan(
+        t=times,
+        q=motion.q,
+        qd=motion.qd,
+        qdd=motion.qdd,
+        tau=motion.tau,
+        ee_ref=motion.ee,
+        manipulability=manipulability(problem.robot, motion.q),
+        metrics=metrics,
+        history=[
+            {
+                "generation": r.generation,
+                "best_cost": r.best_cost,
+                "mean_cost": r.mean_cost,
+                "best_so_far": r.best_so_far,
+                "evaluations": r.evaluations,
+            }
+            for r in history
+        ],
+        robot=problem.robot.to_dict(),
+        obstacles=[p.tolist() for p in scenario.obstacles],
+        ga=scenario.ga.to_dict(),
+        scenario=scenario.to_dict(),
+    )
+
+
+def plan_scenario(
+    scenario: Scenario,
+    *,
+    optimizer: str = "genetic",
+    on_generation: Callable[[GenerationRecord], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    problem: PlanningProblem | None = None,
+) -> PlanResult:
+    """Optimise, sample and check; raises the core's input errors for unplannable input."""
+    started = time.perf_counter()
+    problem = problem or PlanningProblem(scenario)
+    run = OPTIMIZERS[optimizer]
+    if optimizer == "genetic":
+        result = run(problem, scenario.ga, on_generation=on_generation, should_stop=should_stop)
+    else:
+        result = run(
+            problem, seed=scenario.ga.seed, on_generation=on_generation, should_stop=should_stop
+        )
+    if result.cancelled:
+        return PlanResult(None, "cancelled", result, time.perf_counter() - started)
+    reasons: list[str] = []
+    for candidate in result.candidates:
+        plan = build_plan(problem, candidate, result.history)
+        problems = plan_violations(plan, problem.robot, problem.q0, problem.obstacles)
+        if plan.metrics["feasible"] and not problems:
+            return PlanResult(plan, "ok", result, time.perf_counter() - started)
+        reasons.append("; ".join(problems) or "a sample fails the feasibility checks")
+    if not result.candidates:
+        message = (
+            f"no feasible motion found in {result.evaluations} evaluations: every individual "
+            "broke a joint bound, needed a sideways step or collided"
+        )
+    else:
+        message = f"no candidate passed the sampled checks (first: {reasons[0]})"
+    return PlanResult(None, message, result, time.perf_counter() - started)

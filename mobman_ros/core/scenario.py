@@ -1,0 +1,324 @@
+"""A planning scenario: path, duration, obstacles, start, goals, bounds, weights, settings.
+
+Loaded from YAML (see ``config/scenarios/``) or built in code. Every refusal is a
+:class:`~mobman_ros.core.errors.ScenarioError` (or PolygonError) naming the bad key.
+Frames and units: positions in ``map`` (m), angles rad, times s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.geometry import validate_polygon
+from mobman_ros.core.optimizers.genetic import GeneticSettings
+from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.trajectories import EndEffectorPath
+
+
+@dataclass(frozen=True)
+class StartState:
+    """Platform pose at t = 0 in ``map`` and the arm's elbow choice for its start IK."""
+
+    x: float = 0.0  # m
+    y: float = 0.0  # m
+    heading: float = 0.0  # rad from +x
+    elbow: str = "up"  # "up": theta6 <= 0, "down": theta6 >= 0
+
+
+@dataclass(frozen=True)
+class RepairSettings:
+    """Eq 41 regeneration of invalid via-points: ``p_j = p_{j-1} + r Delta``.
+
+    ``r`` is an integer drawn uniformly from [-max_multiple, max_multiple]; at most
+    ``attempts`` draws per via-point before the individual is declared infeasible.
+    """
+
+    heading_step: float = 0.03  # Delta for theta3, rad
+    shoulder_step: float = 0.03  # Delta for theta5, rad
+    max_multiple: int = 3
+    attempts: int = 12
+    seed: int = 0  # mixes into the deterministic draw, so evaluation is a pure function
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one plan needs; see MODEL.md "The planning problem".
+
+    waypoints: (K, 3) end-effector path in ``map``; times: optional (K,) stamps from 0.
+    goal_heading, goal_shoulder: end values of the encoded joints theta3, theta5 (rad).
+    heading_acceleration, shoulder_acceleration: bounds (rad/s^2) of the encoded boundary
+    accelerations (eq 40), the optimizer's search box.
+    """
+
+    waypoints: np.ndarray
+    duration: float = 5.0
+    times: np.ndarray | None = None
+    start: StartState = field(default_factory=StartState)
+    goal_heading: float = 0.0
+    goal_shoulder: float = 0.5
+    heading_acceleration: tuple[float, float] = (-1.0, 1.0)
+    shoulder_acceleration: tuple[float, float] = (-1.0, 1.0)
+    eps: float = 1.0
+    lam: float = 1.0
+    via_points: int = 20
+    output_dt: float = 0.05
+    safety_margin: float = 0.05
+    obstacles: tuple[np.ndarray, ...] = ()
+    robot: RobotParams = field(default_factory=RobotParams)
+    ga: GeneticSettings = field(default_factory=GeneticSettings)
+    repair: RepairSettings = field(default_factory=RepairSettings)
+    name: str = "scenario"
+
+    def __post_init__(self) -> None:
+        points = np.asarray(self.waypoints, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 1:
+            raise ScenarioError(
+                f"path.waypoints must be a list of [x, y, z] points, got shape {points.shape}"
+            )
+        if not np.all(np.isfinite(points)):
+            raise ScenarioError("path.waypoints contain NaN or infinite values")
+        _positive("duration", self.duration)
+        times = None if self.times is None else np.asarray(self.times, dtype=float)
+        if times is not None:
+            if times.shape != (points.shape[0],) or not np.all(np.isfinite(times)):
+                raise ScenarioError(
+                    f"path.times must be {points.shape[0]} finite stamps, one per waypoint"
+                )
+            if np.any(np.diff(times) <= 0):
+                raise ScenarioError("path.times must be strictly increasing")
+            times = times - times[0]
+            if points.shape[0] < 2:
+                raise ScenarioError("a timed path needs at least 2 waypoints")
+            object.__setattr__(self, "duration", float(times[-1]))
+        else:
+            keep = np.concatenate(([True], np.any(np.diff(points, axis=0) != 0.0, axis=1)))
+            points = points[keep]
+            if points.shape[0] == 1:
+                points = np.vstack((points, points))
+        object.__setattr__(self, "waypoints", points)
+        object.__setattr__(self, "times", times)
+        for name in ("goal_heading", "goal_shoulder", "eps", "lam", "safety_margin"):
+            _finite(name, getattr(self, name))
+        for name in ("eps", "lam", "safety_margin"):
+            if getattr(self, name) < 0:
+                raise ScenarioError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.eps == 0 and self.lam == 0:
+            raise ScenarioError("eps and lam are both 0: the cost would be constant")
+        for name in ("heading_acceleration", "shoulder_acceleration"):
+            lo, hi = (_finite(f"{name}[{i}]", v) for i, v in enumerate(getattr(self, name)))
+            if not lo < hi:
+                raise ScenarioError(f"{name} needs lower < upper, got [{lo}, {hi}]")
+            object.__setattr__(self, name, (lo, hi))
+        if not isinstance(self.via_points, int) or not 3 <= self.via_points <= 1000:
+            raise ScenarioError(
+                f"via_points must be an integer in [3, 1000], got {self.via_points!r}"
+            )
+        _positive("output_dt", self.output_dt)
+        if self.output_dt > self.duration:
+            raise ScenarioError(
+                f"output_dt {self.output_dt} s is longer than the duration {self.duration} s"
+            )
+        for name in ("x", "y", "heading"):
+            _finite(f"start.{name}", getattr(self.start, name))
+        if self.start.elbow not in ("up", "down"):
+            raise ScenarioError(f"start.elbow must be 'up' or 'down', got {self.start.elbow!r}")
+        polygons = tuple(
+            validate_polygon(p, name=f"obstacle {i}") for i, p in enumerate(self.obstacles)
+        )
+        object.__setattr__(self, "obstacles", polygons)
+
+    @property
+    def path(self) -> EndEffectorPath:
+        """The end-effector path with its timing."""
+        return EndEffectorPath(self.waypoints, self.duration, self.times)
+
+    def with_changes(self, **changes: Any) -> Scenario:
+        """A copy with some fields replaced (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form, the inverse of :func:`scenario_from_dict`."""
+        path: dict[str, Any] = {"waypoints": self.waypoints.tolist(), "duration": self.duration}
+        if self.times is not None:
+            path["times"] = self.times.tolist()
+        return {
+            "name": self.name,
+            "path": path,
+            "start": dataclasses.asdict(self.start),
+            "goal": {"heading": self.goal_heading, "shoulder": self.goal_shoulder},
+            "acceleration_bounds": {
+                "heading": list(self.heading_acceleration),
+                "shoulder": list(self.shoulder_acceleration),
+            },
+            "weights": {"eps": self.eps, "lam": self.lam},
+            "via_points": self.via_points,
+            "output_dt": self.output_dt,
+            "safety_margin": self.safety_margin,
+            "obstacles": [p.tolist() for p in self.obstacles],
+            "robot": self.robot.to_dict(),
+            "ga": self.ga.to_dict(),
+            "repair": dataclasses.asdict(self.repair),
+        }
+
+
+_TOP_KEYS = {
+    "name",
+    "description",
+    "path",
+    "start",
+    "goal",
+    "acceleration_bounds",
+    "weights",
+    "via_points",
+    "output_dt",
+    "safety_margin",
+    "obstacles",
+    "robot",
+    "ga",
+    "repair",
+}
+
+
+def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
+    """Build a Scenario from the YAML/JSON mapping form; unknown keys are refused by name."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"a scenario must be a mapping of keys, got {type(data).__name__}")
+    _only(data, _TOP_KEYS, "scenario")
+    path = _section(data, "path")
+    _only(path, {"waypoints", "duration", "times"}, "path")
+    if "waypoints" not in path:
+        raise ScenarioError("path.waypoints is missing: give at least one [x, y, z] point")
+    waypoints = _array("path.waypoints", path["waypoints"])
+    if waypoints.size == 0:
+        raise ScenarioError("path.waypoints is empty: give at least one [x, y, z] point")
+    start = _section(data, "start")
+    _only(start, {f.name for f in dataclasses.fields(StartState)}, "start")
+    goal = _section(data, "goal")
+    _only(goal, {"heading", "shoulder"}, "goal")
+    bounds = _section(data, "acceleration_bounds")
+    _only(bounds, {"heading", "shoulder"}, "acceleration_bounds")
+    weights = _section(data, "weights")
+    _only(weights, {"eps", "lam"}, "weights")
+    repair = _section(data, "repair")
+    _only(repair, {f.name for f in dataclasses.fields(RepairSettings)}, "repair")
+    defaults = Scenario.__dataclass_fields__
+    kwargs: dict[str, Any] = {
+        "name": str(data.get("name", "scenario")),
+        "waypoints": waypoints,
+        "duration": _number("path.duration", path.get("duration", defaults["duration"].default)),
+        "times": None if path.get("times") is None else _array("path.times", path["times"]),
+        "start": StartState(
+            **{k: (v if k == "elbow" else _number(f"start.{k}", v)) for k, v in start.items()}
+        ),
+        "goal_heading": _number("goal.heading", goal.get("heading", 0.0)),
+        "goal_shoulder": _number("goal.shoulder", goal.get("shoulder", 0.5)),
+        "eps": _number("weights.eps", weights.get("eps", 1.0)),
+        "lam": _number("weights.lam", weights.get("lam", 1.0)),
+        "obstacles": tuple(
+            _array(f"obstacles[{i}]", p) for i, p in enumerate(data.get("obstacles") or [])
+        ),
+        "robot": RobotParams.from_dict(data.get("robot")),
+        "ga": GeneticSettings.from_dict(data.get("ga") or {}),
+        "repair": RepairSettings(**{k: _repair_value(k, v) for k, v in repair.items()}),
+    }
+    for key in ("heading", "shoulder"):
+        if key in bounds:
+            kwargs[f"{key}_acceleration"] = tuple(_array(f"acceleration_bounds.{key}", bounds[key]))
+    for key in ("via_points",):
+        if key in data:
+            value = data[key]
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ScenarioError(f"{key} must be an integer, got {value!r}")
+            kwargs[key] = value
+    for key in ("output_dt", "safety_margin"):
+        if key in data:
+            kwargs[key] = _number(key, data[key])
+    return Scenario(**kwargs)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario YAML file; every problem is a ScenarioError with a one-line reason."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario file {path} does not exist") from None
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ScenarioError(f"{path} is not valid YAML{where}") from None
+    if data is None:
+        raise ScenarioError(f"{path} is empty")
+    scenario = scenario_from_dict(data)
+    if "name" not in data:
+        scenario = scenario.with_changes(name=path.stem)
+    return scenario
+
+
+def _only(mapping: Mapping[str, Any], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(mapping) - allowed)
+    if unknown:
+        raise ScenarioError(
+            f"unknown key(s) {unknown} in {where}; expected some of {sorted(allowed)}"
+        )
+
+
+def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
+    value = data.get(key) or {}
+    if not isinstance(value, Mapping):
+        raise ScenarioError(f"{key} must be a mapping, got {value!r}")
+    return value
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{name} must be a number, got {value!r}")
+    return _finite(name, value)
+
+
+def _finite(name: str, value: Any) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ScenarioError(f"{name} must be finite, got {value}")
+    return value
+
+
+def _positive(name: str, value: Any) -> float:
+    value = _finite(name, value)
+    if value <= 0:
+        raise ScenarioError(f"{name} must be > 0, got {value}")
+    return value
+
+
+def _array(name: str, value: Any) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{name} must be numbers, got {value!r}") from None
+    if not np.all(np.isfinite(array)):
+        raise ScenarioError(f"{name} contains NaN or infinite values")
+    return array
+
+
+def _repair_value(key: str, value: Any) -> float | int:
+    if key in ("max_multiple", "attempts", "seed"):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ScenarioError(f"repair.{key} must be a non-negative integer, got {value!r}")
+        return value
+    number = _number(f"repair.{key}", value)
+    if number <= 0:
+        raise ScenarioError(f"repair.{key} must be > 0, got {number}")
+    return number

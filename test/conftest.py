@@ -1,0 +1,86 @@
+"""Test-wide ROS environment and shared fixtures.
+
+At import (before any test module imports rclpy) this process gets:
+- `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`: no multicast off this machine;
+- its own `ROS_DOMAIN_ID`, always derived from the PID (an inherited value is overridden), so
+  pytest runs started side by side (other engineers, CI, `make test` twice) do not see each
+  other's endpoints. The PID is scrambled by an odd multiplier, so adjacent PIDs land far
+  apart in 1..232; two runs can still share a domain by chance (about 1 in 232);
+- no `ROS_LOCALHOST_ONLY` (deprecated) and no `RMW_IMPLEMENTATION` (only rmw_fastrtps_cpp is
+  installed; any other value makes rcl fail);
+- `ROS_LOG_DIR`: kept if set (the Makefile points it at .ros_log/), else a fresh temp dir,
+  so nothing writes to ~/.ros/log.
+
+Fixtures: `repo_root`, `config_dir`, `ros_env` (environment for a child process, with a fresh
+domain per test) and `make_ros_env` (the factory behind it).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+DOMAIN_MIN = 1  # 0 is everyone's default domain: keep tests off it.
+DOMAIN_MAX = 232  # Fast DDS: 233 gives "Calculated port number is too high".
+_DOMAIN_COUNT = DOMAIN_MAX - DOMAIN_MIN + 1
+_PID_SCRAMBLE = 89  # coprime to 232, so the map PID -> base domain is a permutation mod 232
+
+_domain_base = (os.getpid() * _PID_SCRAMBLE) % _DOMAIN_COUNT
+_domain_offsets = itertools.count()
+
+
+def _next_domain_id() -> int:
+    """Next ROS domain of this process: the process's own one first, then the ones after it,
+    wrapping within DOMAIN_MIN..DOMAIN_MAX (distinct for the first 232 calls)."""
+    return DOMAIN_MIN + (_domain_base + next(_domain_offsets)) % _DOMAIN_COUNT
+
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ["ROS_DOMAIN_ID"] = str(_next_domain_id())
+os.environ.pop("ROS_LOCALHOST_ONLY", None)
+os.environ.pop("RMW_IMPLEMENTATION", None)
+if not os.environ.get("ROS_LOG_DIR"):
+    os.environ["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="mobman_ros_log_")
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    """Absolute path of the repository (the folder holding package.xml)."""
+    return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def config_dir(repo_root: Path) -> Path:
+    """The source tree's config/ folder (YAML defaults and config/scenarios/). Tests read
+    config from here: the editable install does not put it under share/."""
+    return repo_root / "config"
+
+
+@pytest.fixture(scope="session")
+def make_ros_env() -> Callable[[], dict[str, str]]:
+    """Factory: each call returns a copy of os.environ with a ROS_DOMAIN_ID not yet handed
+    out in this process (and not this process's own), for starting ROS child processes.
+
+    The copy keeps LD_LIBRARY_PATH and the wheel bootstrapper's guard variable together
+    (dropping only one of them breaks `import rclpy` in the child)."""
+
+    def make() -> dict[str, str]:
+        env = dict(os.environ)
+        env["ROS_DOMAIN_ID"] = str(_next_domain_id())
+        return env
+
+    return make
+
+
+@pytest.fixture
+def ros_env(make_ros_env: Callable[[], dict[str, str]]) -> dict[str, str]:
+    """Environment for the ROS processes one test starts (pass as `env=` to subprocess):
+    a fresh ROS_DOMAIN_ID for this test, so its nodes see only each other."""
+    return make_ros_env()

@@ -23,8 +23,8 @@ from typing import Any
 import pytest
 import setuptools
 
-# Message/service packages every part of mobman_ros may publish or serve with (the brief's
-# list); package.xml must name them all, and any other one the source imports.
+# The message/service packages mobman_ros declares for its nodes; package.xml must name them
+# all, and any other ROS package the source imports.
 MESSAGE_PACKAGES = {
     "builtin_interfaces",
     "std_msgs",
@@ -47,10 +47,8 @@ EXPECTED_CONSOLE_SCRIPTS = {
     "recorder_node": "mobman_ros.nodes.recorder_node:main",
 }
 
-# `from geometry_msgs.msg import Pose`, `import std_srvs.srv`, `from rcl_interfaces.msg ...`
-ROS_INTERFACE_IMPORT = re.compile(
-    r"^[ \t]*(?:from|import)[ \t]+(\w+_msgs|\w+_srvs|\w+_interfaces)\b", re.MULTILINE
-)
+# `import rclpy`, `from geometry_msgs.msg import Pose`, `import std_srvs.srv`,
+# `from rcl_interfaces.msg import ParameterDescriptor`: the ROS packages a file imports.
 ROS_IMPORT = re.compile(
     r"^[ \t]*(?:from|import)[ \t]+(rclpy|\w+_msgs|\w+_srvs|\w+_interfaces)\b", re.MULTILINE
 )
@@ -60,8 +58,8 @@ def python_files(folder: Path) -> list[Path]:
     return sorted(p for p in folder.rglob("*.py") if "__pycache__" not in p.parts)
 
 
-def imported_ros_interfaces(text: str) -> set[str]:
-    return set(ROS_INTERFACE_IMPORT.findall(text))
+def imported_ros_packages(text: str) -> set[str]:
+    return set(ROS_IMPORT.findall(text))
 
 
 @pytest.fixture(scope="module")
@@ -101,8 +99,9 @@ def test_package_xml_is_format_3_ament_python(package_xml: ET.Element) -> None:
     assert {e.text for e in package_xml.findall("test_depend")} >= {"python3-pytest"}
 
 
-def test_message_import_scanner_sees_every_import_form() -> None:
+def test_ros_import_scanner_sees_every_import_form() -> None:
     text = (
+        "import rclpy\n"
         "from geometry_msgs.msg import Pose, Twist\n"
         "    import std_msgs.msg\n"
         "from std_srvs.srv import Trigger\n"
@@ -111,7 +110,8 @@ def test_message_import_scanner_sees_every_import_form() -> None:
         "# from nav_msgs.msg import Path  (a comment, not an import)\n"
         "x = 'from sensor_msgs.msg import Image'\n"
     )
-    assert imported_ros_interfaces(text) == {
+    assert imported_ros_packages(text) == {
+        "rclpy",
         "geometry_msgs",
         "std_msgs",
         "std_srvs",
@@ -125,7 +125,7 @@ def test_package_xml_exec_depends_cover_every_ros_package_used(
     exec_depends = {e.text for e in package_xml.findall("exec_depend")}
     used: dict[str, str] = {}
     for path in python_files(repo_root / "mobman_ros"):
-        for package in imported_ros_interfaces(path.read_text(encoding="utf-8")):
+        for package in imported_ros_packages(path.read_text(encoding="utf-8")):
             used.setdefault(package, str(path.relative_to(repo_root)))
     required = {"rclpy"} | MESSAGE_PACKAGES | PYTHON_EXEC_DEPENDS | set(used)
     missing = sorted(required - exec_depends)
@@ -209,7 +209,7 @@ def test_setup_cfg_puts_scripts_in_lib_package(repo_root: Path) -> None:
 
 def test_core_source_never_imports_ros(repo_root: Path) -> None:
     offenders = {
-        str(path.relative_to(repo_root)): sorted(set(ROS_IMPORT.findall(path.read_text("utf-8"))))
+        str(path.relative_to(repo_root)): sorted(imported_ros_packages(path.read_text("utf-8")))
         for path in python_files(repo_root / "mobman_ros" / "core")
     }
     assert not {k: v for k, v in offenders.items() if v}

@@ -82,9 +82,7 @@ def _as_rows(name: str, values: np.ndarray, width: int) -> np.ndarray:
     """``values`` as a float array whose last axis has ``width`` entries, or ScenarioError."""
     array = np.asarray(values, dtype=float)
     if array.ndim == 0 or array.shape[-1] != width:
-        raise ScenarioError(
-            f"{name} must have shape (..., {width}), got shape {np.shape(values)}"
-        )
+        raise ScenarioError(f"{name} must have shape (..., {width}), got shape {np.shape(values)}")
     return array
 
 
@@ -131,7 +129,11 @@ def _to_parent(c: np.ndarray, s: np.ndarray, v: Vector) -> Vector:
 
 
 def _pitch_joint(
-    c: np.ndarray, s: np.ndarray, omega: Vector, alpha: Vector, rate: np.ndarray,
+    c: np.ndarray,
+    s: np.ndarray,
+    omega: Vector,
+    alpha: Vector,
+    rate: np.ndarray,
     accel: np.ndarray,
 ) -> tuple[Vector, Vector]:
     """Outward step across a revolute joint about the parent's -y axis (child frame).
@@ -153,8 +155,11 @@ def _along_rod(omega: Vector, alpha: Vector) -> Vector:
 
 def _offset(origin: Vector, per_metre: Vector, h: float) -> Vector:
     """Acceleration of the body point (h, 0, 0) from its origin's and :func:`_along_rod`."""
-    return (origin[0] + h * per_metre[0], origin[1] + h * per_metre[1],
-            origin[2] + h * per_metre[2])
+    return (
+        origin[0] + h * per_metre[0],
+        origin[1] + h * per_metre[1],
+        origin[2] + h * per_metre[2],
+    )
 
 
 def _rod_wrench(

@@ -10,7 +10,7 @@ import numpy as np
 
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.geometry import ObstacleSet
-from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.core.kinematics import ee_velocity, forward_kinematics
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.robot import RobotParams
 
@@ -32,11 +32,14 @@ def plan_violations(
     robot: RobotParams,
     start: np.ndarray | None = None,
     obstacles: ObstacleSet | None = None,
+    start_ee_velocity: np.ndarray | None = None,
 ) -> list[str]:
     """Every MODEL.md invariant that ``plan`` breaks, as readable lines.
 
     start: (6,) the start state the plan must begin at (None: not checked); obstacles: the
-    polygons the footprint must not touch (None: taken from the plan file).
+    polygons the footprint must not touch (None: taken from the plan file);
+    start_ee_velocity: (3,) for a plan handed over in motion, the end-effector velocity it
+    must start with (m/s) instead of starting at rest.
     """
     problems: list[str] = []
     t, q, qd, qdd, tau = plan.t, plan.q, plan.qd, plan.qdd, plan.tau
@@ -52,7 +55,17 @@ def plan_violations(
         problems.append(
             f"q[0] {q[0].round(6).tolist()} is not the start {np.round(start, 6).tolist()}"
         )
-    for end, row in (("start", qd[0]), ("end", qd[-1])):
+    rests = [("end", qd[-1])]
+    if start_ee_velocity is None or not np.any(start_ee_velocity):
+        rests.insert(0, ("start", qd[0]))
+    else:
+        moving = ee_velocity(robot, q[0], qd[0])
+        if np.max(np.abs(moving - start_ee_velocity)) > 1e-6:
+            problems.append(
+                f"start end-effector velocity {moving.round(6).tolist()} is not the handover's "
+                f"{np.round(start_ee_velocity, 6).tolist()}"
+            )
+    for end, row in rests:
         if np.max(np.abs(row)) > REST_TOLERANCE:
             problems.append(f"qd at the {end} is not zero: {row.round(9).tolist()}")
     ee_error = np.linalg.norm(forward_kinematics(robot, q) - plan.ee_ref, axis=-1)

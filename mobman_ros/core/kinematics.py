@@ -80,3 +80,22 @@ def manipulability_of(robot: RobotParams, shoulder: np.ndarray, elbow: np.ndarra
     """``w = |l5 l6 sin(elbow) rho|`` from the shoulder and elbow angles (rad)."""
     rho = arm_reach(robot, shoulder, elbow)
     return np.abs(robot.upper_arm_length * robot.forearm_length * np.sin(elbow) * rho)
+
+
+def ee_velocity(robot: RobotParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """End-effector velocity (..., 3) in ``map`` (m/s) from ``q, qd`` (..., 6), eqs 43-45."""
+    l5, l6 = robot.upper_arm_length, robot.forearm_length
+    direction, direction_d = q[..., 2] + q[..., 3], qd[..., 2] + qd[..., 3]
+    th5, th56 = q[..., 4], q[..., 4] + q[..., 5]
+    th5_d, th56_d = qd[..., 4], qd[..., 4] + qd[..., 5]
+    rho = l5 * np.cos(th5) + l6 * np.cos(th56)
+    rho_d = -l5 * np.sin(th5) * th5_d - l6 * np.sin(th56) * th56_d
+    c, s = np.cos(direction), np.sin(direction)
+    return np.stack(
+        (
+            qd[..., 0] + c * rho_d - s * rho * direction_d,
+            qd[..., 1] + s * rho_d + c * rho * direction_d,
+            l5 * np.cos(th5) * th5_d + l6 * np.cos(th56) * th56_d,
+        ),
+        axis=-1,
+    )

@@ -96,6 +96,25 @@ def build_plan(
     )
 
 
+# Candidates the optimizer keeps for the sampled checks, and how many of them are tried.
+CANDIDATES_KEPT = 60
+CANDIDATES_TRIED = 25
+
+
+def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> list[Candidate]:
+    """The best candidate first, then the others with no eq-41 regeneration, then the rest.
+
+    Regenerated via-points make the encoded joints wiggle at the via-point spacing, which
+    the sampled checks (derivatives at ``output_dt``) nearly always reject, so candidates
+    without regeneration are tried before costlier checks are spent on them.
+    """
+    if len(candidates) <= 1:
+        return candidates
+    repaired = problem.evaluate(np.array([c.x for c in candidates])).repaired
+    rest = sorted(range(1, len(candidates)), key=lambda i: (repaired[i] > 0, i))
+    return [candidates[i] for i in [0, *rest][:CANDIDATES_TRIED]]
+
+
 def plan_scenario(
     scenario: Scenario,
     *,
@@ -119,7 +138,13 @@ def plan_scenario(
     reasons: list[str] = []
     for candidate in result.candidates:
         plan = build_plan(problem, candidate, result.history)
-        problems = plan_violations(plan, problem.robot, problem.q0, problem.obstacles)
+        problems = plan_violations(
+            plan,
+            problem.robot,
+            problem.q0,
+            problem.obstacles,
+            np.asarray(scenario.start_ee_velocity),
+        )
         if plan.metrics["feasible"] and not problems:
             return PlanResult(plan, "ok", result, time.perf_counter() - started)
         reasons.append("; ".join(problems) or "a sample fails the feasibility checks")

@@ -100,6 +100,7 @@ class PlanningProblem:
             self.robot, (start.x, start.y, start.heading), self.via_ee[0][0], start.elbow
         )
         self.branch = elbow_branch(self.q0)
+        self.goal_heading, self.goal_shoulder = self._goals()
         self.obstacles = ObstacleSet(scenario.obstacles)
         if self._collides(self.q0[None, :2], self.q0[None, 2], 0.0)[0]:
             raise CollisionError(
@@ -117,11 +118,27 @@ class PlanningProblem:
         self._arm_limits = self.robot.arm_joint_limits
 
     # -- encoded joints --------------------------------------------------------------
+    def _goals(self) -> tuple[float, float]:
+        """End values of heading and shoulder: the scenario's, or the automatic choice."""
+        s = self.scenario
+        heading = s.goal_heading
+        if heading is None:
+            travel = self.path.sample(np.array([s.duration]))[0][0, :2] - self.via_ee[0][0, :2]
+            heading = self.q0[2]
+            if np.hypot(*travel) >= 0.1:
+                heading += float(_wrap(np.arctan2(travel[1], travel[0]) - self.q0[2]))
+        shoulder = self.q0[4] if s.goal_shoulder is None else s.goal_shoulder
+        return float(heading), float(shoulder)
+
     def quintics(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Quintic coefficients (P, 6) of heading and shoulder for parameters x (P, 4)."""
-        s, T = self.scenario, self.scenario.duration
-        heading = quintic_coefficients(self.q0[2], s.goal_heading, T, x[:, 0], x[:, 1])
-        shoulder = quintic_coefficients(self.q0[4], s.goal_shoulder, T, x[:, 2], x[:, 3])
+        T, start = self.scenario.duration, self.scenario.start
+        heading = quintic_coefficients(
+            self.q0[2], self.goal_heading, T, x[:, 0], x[:, 1], start.heading_rate
+        )
+        shoulder = quintic_coefficients(
+            self.q0[4], self.goal_shoulder, T, x[:, 2], x[:, 3], start.shoulder_rate
+        )
         return heading, shoulder
 
     def evaluate(self, x: np.ndarray) -> ProblemEvaluation:

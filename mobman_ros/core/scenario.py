@@ -32,6 +32,8 @@ class StartState:
     y: float = 0.0  # m
     heading: float = 0.0  # rad from +x
     elbow: str = "up"  # "up": theta6 <= 0, "down": theta6 >= 0
+    heading_rate: float = 0.0  # rad/s, non-zero only for a plan handed over in motion
+    shoulder_rate: float = 0.0  # rad/s, idem
 
 
 @dataclass(frozen=True)
@@ -54,7 +56,11 @@ class Scenario:
     """Everything one plan needs; see MODEL.md "The planning problem".
 
     waypoints: (K, 3) end-effector path in ``map``; times: optional (K,) stamps from 0.
-    goal_heading, goal_shoulder: end values of the encoded joints theta3, theta5 (rad).
+    goal_heading, goal_shoulder: end values of the encoded joints theta3, theta5 (rad);
+    None picks them: the heading of the path's ground displacement from start to end (the
+    start heading if it moves less than 0.1 m), and the start shoulder.
+    start_ee_velocity: end-effector velocity at t = 0 (m/s, ``map``), zero for a start at
+    rest; a handover in motion sets it together with the start rates.
     heading_acceleration, shoulder_acceleration: bounds (rad/s^2) of the encoded boundary
     accelerations (eq 40), the optimizer's search box.
     """
@@ -63,8 +69,9 @@ class Scenario:
     duration: float = 5.0
     times: np.ndarray | None = None
     start: StartState = field(default_factory=StartState)
-    goal_heading: float = 0.0
-    goal_shoulder: float = 0.5
+    goal_heading: float | None = None
+    goal_shoulder: float | None = None
+    start_ee_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
     heading_acceleration: tuple[float, float] = (-1.0, 1.0)
     shoulder_acceleration: tuple[float, float] = (-1.0, 1.0)
     eps: float = 1.0
@@ -106,7 +113,18 @@ class Scenario:
                 points = np.vstack((points, points))
         object.__setattr__(self, "waypoints", points)
         object.__setattr__(self, "times", times)
-        for name in ("goal_heading", "goal_shoulder", "eps", "lam", "safety_margin"):
+        for name in ("goal_heading", "goal_shoulder"):
+            if getattr(self, name) is not None:
+                _finite(name, getattr(self, name))
+        velocity = tuple(
+            _finite(f"start_ee_velocity[{i}]", v) for i, v in enumerate(self.start_ee_velocity)
+        )
+        if len(velocity) != 3:
+            raise ScenarioError(
+                f"start_ee_velocity must be [vx, vy, vz], got {self.start_ee_velocity!r}"
+            )
+        object.__setattr__(self, "start_ee_velocity", velocity)
+        for name in ("eps", "lam", "safety_margin"):
             _finite(name, getattr(self, name))
         for name in ("eps", "lam", "safety_margin"):
             if getattr(self, name) < 0:
@@ -127,7 +145,7 @@ class Scenario:
             raise ScenarioError(
                 f"output_dt {self.output_dt} s is longer than the duration {self.duration} s"
             )
-        for name in ("x", "y", "heading"):
+        for name in ("x", "y", "heading", "heading_rate", "shoulder_rate"):
             _finite(f"start.{name}", getattr(self.start, name))
         if self.start.elbow not in ("up", "down"):
             raise ScenarioError(f"start.elbow must be 'up' or 'down', got {self.start.elbow!r}")
@@ -139,7 +157,8 @@ class Scenario:
     @property
     def path(self) -> EndEffectorPath:
         """The end-effector path with its timing."""
-        return EndEffectorPath(self.waypoints, self.duration, self.times)
+        velocity = np.asarray(self.start_ee_velocity) if any(self.start_ee_velocity) else None
+        return EndEffectorPath(self.waypoints, self.duration, self.times, velocity)
 
     def with_changes(self, **changes: Any) -> Scenario:
         """A copy with some fields replaced (validated again)."""
@@ -155,6 +174,7 @@ class Scenario:
             "path": path,
             "start": dataclasses.asdict(self.start),
             "goal": {"heading": self.goal_heading, "shoulder": self.goal_shoulder},
+            "start_ee_velocity": list(self.start_ee_velocity),
             "acceleration_bounds": {
                 "heading": list(self.heading_acceleration),
                 "shoulder": list(self.shoulder_acceleration),
@@ -219,8 +239,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         "start": StartState(
             **{k: (v if k == "elbow" else _number(f"start.{k}", v)) for k, v in start.items()}
         ),
-        "goal_heading": _number("goal.heading", goal.get("heading", 0.0)),
-        "goal_shoulder": _number("goal.shoulder", goal.get("shoulder", 0.5)),
+        "goal_heading": _optional_number("goal.heading", goal.get("heading")),
+        "goal_shoulder": _optional_number("goal.shoulder", goal.get("shoulder")),
         "eps": _number("weights.eps", weights.get("eps", 1.0)),
         "lam": _number("weights.lam", weights.get("lam", 1.0)),
         "obstacles": tuple(
@@ -233,6 +253,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     for key in ("heading", "shoulder"):
         if key in bounds:
             kwargs[f"{key}_acceleration"] = tuple(_array(f"acceleration_bounds.{key}", bounds[key]))
+    if "start_ee_velocity" in data:
+        kwargs["start_ee_velocity"] = tuple(_array("start_ee_velocity", data["start_ee_velocity"]))
     for key in ("via_points",):
         if key in data:
             value = data[key]
@@ -287,6 +309,10 @@ def _number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{name} must be a number, got {value!r}")
     return _finite(name, value)
+
+
+def _optional_number(name: str, value: Any) -> float | None:
+    return None if value is None else _number(name, value)
 
 
 def _finite(name: str, value: Any) -> float:

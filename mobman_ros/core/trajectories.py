@@ -24,12 +24,12 @@ def quintic_coefficients(
 ) -> np.ndarray:
     """Coefficients ``a0..a5`` of eq 29 from the six boundary conditions (eqs 30-39).
 
-    All value arguments broadcast together; returns (..., 6), lowest power first.
+    All arguments (duration too) broadcast together; returns (..., 6), lowest power first.
     """
     th0, thf = np.asarray(start, float), np.asarray(goal, float)
     v0, vf = np.asarray(start_velocity, float), np.asarray(goal_velocity, float)
     acc0, accf = np.asarray(start_acceleration, float), np.asarray(goal_acceleration, float)
-    tf = float(duration)
+    tf = np.asarray(duration, float)
     a0 = th0 + 0.0 * (thf + v0 + vf + acc0 + accf)  # eq 34, broadcast to the common shape
     a1 = v0 + 0.0 * a0  # eq 35
     a2 = acc0 / 2.0 + 0.0 * a0  # eq 36
@@ -57,6 +57,48 @@ def evaluate_quintic(coefficients: np.ndarray, t: np.ndarray) -> Profile:
     vel = a1 + t * (2 * a2 + t * (3 * a3 + t * (4 * a4 + t * 5 * a5)))
     acc = 2 * a2 + t * (6 * a3 + t * (12 * a4 + t * 20 * a5))
     return pos, vel, acc
+
+
+def interpolate_quintic(
+    times: np.ndarray, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, t: np.ndarray
+) -> Profile:
+    """Quintic Hermite interpolation of sampled positions, velocities and accelerations.
+
+    times: (S,) strictly increasing; pos, vel, acc: (S, D); t: (M,) query times, clamped to
+    [times[0], times[-1]]. On each interval the quintic of eqs 29-39 matches position,
+    velocity and acceleration at both ends. Returns three (M, D) arrays.
+    """
+    times = np.asarray(times, float)
+    t = np.clip(np.asarray(t, float), times[0], times[-1])
+    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
+    h = (times[k + 1] - times[k])[:, None]
+    coeffs = quintic_coefficients(pos[k], pos[k + 1], h, acc[k], acc[k + 1], vel[k], vel[k + 1])
+    return evaluate_quintic(coeffs, (t - times[k])[:, None])
+
+
+def clamped_spline_slopes(
+    knots: np.ndarray, values: np.ndarray, start_slope: np.ndarray, end_slope: np.ndarray
+) -> np.ndarray:
+    """Knot slopes (N, D) of the C2 cubic spline through ``values`` (N, D) with given end slopes."""
+    slopes = spline_slope_operator(knots, "clamped") @ values
+    if np.any(start_slope) or np.any(end_slope):
+        n = np.asarray(knots).size
+        unit = np.zeros((n, 2))
+        unit[0, 0] = unit[-1, 1] = 1.0
+        # the slope operator's inverse applied to unit end-slope right-hand sides
+        lhs = _clamped_lhs(np.asarray(knots, float))
+        response = np.linalg.solve(lhs, unit)
+        slopes = slopes + response @ np.stack((start_slope, end_slope))
+    return slopes
+
+
+def _clamped_lhs(knots: np.ndarray) -> np.ndarray:
+    n, h = knots.size, np.diff(knots)
+    lhs = np.zeros((n, n))
+    lhs[0, 0] = lhs[-1, -1] = 1.0
+    for j in range(1, n - 1):
+        lhs[j, j - 1], lhs[j, j], lhs[j, j + 1] = 2 / h[j - 1], 4 / h[j - 1] + 4 / h[j], 2 / h[j]
+    return lhs
 
 
 def spline_slope_operator(knots: np.ndarray, ends: str = "clamped") -> np.ndarray:
@@ -158,20 +200,29 @@ class EndEffectorPath:
     first = 0): the path is then the clamped cubic spline through ``(times, waypoints)``.
     Without times, the geometric path is the natural cubic spline through the waypoints in
     chord length, traversed with the rest-to-rest cubic time law over ``duration``; for two
-    waypoints this is the straight line of the paper's section 5.
+    waypoints this is the straight line of the paper's section 5. start_velocity: optional
+    (3,) end-effector velocity at t = 0 (m/s) for a plan that starts moving (a handover);
+    the waypoints are then timed by chord length and the spline starts with that slope.
     """
 
     waypoints: np.ndarray
     duration: float
     times: np.ndarray | None = None
+    start_velocity: np.ndarray | None = None
 
     def sample(self, t: np.ndarray) -> Profile:
         """Position, velocity, acceleration at times ``t`` (S,): three (S, 3) arrays."""
         t = np.asarray(t, float)
         points = np.asarray(self.waypoints, float)
-        if self.times is not None:
-            knots = np.asarray(self.times, float)
-            slopes = spline_slope_operator(knots, "clamped") @ points
+        start_velocity = np.zeros(3) if self.start_velocity is None else self.start_velocity
+        knots = self.times
+        if knots is None and np.any(start_velocity):
+            # moving start: time the waypoints by chord length, clamped to that velocity
+            chord = np.linalg.norm(np.diff(points, axis=0), axis=1)
+            knots = self.duration * np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
+        if knots is not None:
+            knots = np.asarray(knots, float)
+            slopes = clamped_spline_slopes(knots, points, start_velocity, np.zeros(3))
             pos, vel, acc = evaluate_hermite(knots, points.T, slopes.T, t)
             return pos.T, vel.T, acc.T
         chord = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))

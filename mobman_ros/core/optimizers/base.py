@@ -196,12 +196,12 @@ class CandidateArchive:
         """Up to ``keep`` candidates, best first under the ranking rule."""
         xs = np.concatenate([self._x[True], self._x[False]])
         cs = np.concatenate([self._cost[True], self._cost[False]])
-        ok = np.concatenate([np.ones(len(self._cost[True]), bool),
-                             np.zeros(len(self._cost[False]), bool)])
+        ok = np.concatenate(
+            [np.ones(len(self._cost[True]), bool), np.zeros(len(self._cost[False]), bool)]
+        )
         key = penalised_cost(cs, np.ones(len(cs), bool), ok, self.torque_penalty)
         order = np.argsort(key, kind="stable")[: self.keep]
-        return [Candidate(x=xs[i].copy(), cost=float(cs[i]), torque_ok=bool(ok[i]))
-                for i in order]
+        return [Candidate(x=xs[i].copy(), cost=float(cs[i]), torque_ok=bool(ok[i])) for i in order]
 
     def best_cost(self) -> float:
         """Cost of the current best candidate, nan if none."""

@@ -163,8 +163,7 @@ def fitness(evaluation: Evaluation, penalty_fraction: float) -> np.ndarray:
     f_max = cost_ceiling(evaluation.cost, valid, penalty_fraction)
     if math.isnan(f_max):
         return np.zeros(valid.shape)
-    penalty = np.where(np.asarray(evaluation.torque_ok, dtype=bool), 0.0,
-                       penalty_fraction * f_max)
+    penalty = np.where(np.asarray(evaluation.torque_ok, dtype=bool), 0.0, penalty_fraction * f_max)
     cost = np.where(valid, evaluation.cost, 0.0)
     return np.where(valid, f_max - cost - penalty, 0.0)
 
@@ -281,8 +280,9 @@ def next_population(
 ) -> np.ndarray:
     """The new ``(n, L)`` population from an evaluated one (sections 4b-4e)."""
     n = genomes.shape[0]
-    scaled = scale_fitness(fitness(evaluation, settings.penalty_fraction),
-                           settings.scaling_multiple)
+    scaled = scale_fitness(
+        fitness(evaluation, settings.penalty_fraction), settings.scaling_multiple
+    )
     pool = genomes[stochastic_remainder_selection(scaled, n, rng)]  # random order: pairs
     pool = single_point_crossover(pool, settings.crossover_probability, rng)
     pool = mutate(pool, settings.mutation_probability, rng)
@@ -324,8 +324,9 @@ def run_genetic(
         evaluation = checked_evaluation(objective.evaluate(x), n)
         evaluations += n
         archive.add(x, evaluation)
-        record = batch_record(generation, evaluation, archive, evaluations,
-                              time.perf_counter() - start)
+        record = batch_record(
+            generation, evaluation, archive, evaluations, time.perf_counter() - start
+        )
         history.append(record)
         if on_generation is not None:
             on_generation(record)

@@ -36,11 +36,15 @@ def run_random_search(
     is not a multiple); ``should_stop()`` is asked before each batch. Candidates are
     ranked by the GA's rule with ``penalty_fraction`` (eq 42's f_p = f_max / 20).
     """
-    for name, value, least in (("evaluations", evaluations, 1), ("batch_size", batch_size, 1),
-                               ("seed", seed, 0)):
+    for name, value, least in (
+        ("evaluations", evaluations, 1),
+        ("batch_size", batch_size, 1),
+        ("seed", seed, 0),
+    ):
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
-            raise ScenarioError(f"random search {name} must be an integer >= {least}, "
-                                f"got {value!r}")
+            raise ScenarioError(
+                f"random search {name} must be an integer >= {least}, got {value!r}"
+            )
     if not 0.0 <= penalty_fraction < 1.0:
         raise ScenarioError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
     lower, upper = checked_bounds(objective)
@@ -60,8 +64,7 @@ def run_random_search(
         evaluation = checked_evaluation(objective.evaluate(x), count)
         done += count
         archive.add(x, evaluation)
-        record = batch_record(len(history), evaluation, archive, done,
-                              time.perf_counter() - start)
+        record = batch_record(len(history), evaluation, archive, done, time.perf_counter() - start)
         history.append(record)
         if on_generation is not None:
             on_generation(record)

@@ -1,0 +1,17 @@
+# Chen & Zalzala 1995, section 5: manipulability maximisation only (Figure 7).
+# The paper gives the robot, the path, T, N and the GA settings; the start pose and the goal
+# values of the encoded joints are ours (README, "Paper scenarios"): the platform starts 1.3 m
+# behind the end-effector, facing along the path's ground direction atan2(2, -4), elbow up,
+# and ends with the same heading and the shoulder at 0.9 rad.
+name: paper_manipulability
+path:
+  waypoints: [[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]]   # map frame, m: the paper's straight line
+  duration: 5.0                                     # T, s
+start: {x: 3.163, y: -0.581, heading: 2.6779, elbow: up}
+goal: {heading: 2.6779, shoulder: 0.9}               # theta3, theta5 at T, rad
+acceleration_bounds: {heading: [-1.0, 1.0], shoulder: [-1.0, 1.0]}   # eq 40 genes, rad/s^2
+weights: {eps: 0.0, lam: 1.0}
+via_points: 20
+output_dt: 0.05
+safety_margin: 0.05
+ga: {population_size: 50, generations: 40, crossover_probability: 0.8, mutation_probability: 0.03, seed: 0}

@@ -127,16 +127,15 @@ def plan_scenario(
     started = time.perf_counter()
     problem = problem or PlanningProblem(scenario)
     run = OPTIMIZERS[optimizer]
+    hooks = {"on_generation": on_generation, "should_stop": should_stop, "keep": CANDIDATES_KEPT}
     if optimizer == "genetic":
-        result = run(problem, scenario.ga, on_generation=on_generation, should_stop=should_stop)
+        result = run(problem, scenario.ga, **hooks)
     else:
-        result = run(
-            problem, seed=scenario.ga.seed, on_generation=on_generation, should_stop=should_stop
-        )
+        result = run(problem, seed=scenario.ga.seed, **hooks)
     if result.cancelled:
         return PlanResult(None, "cancelled", result, time.perf_counter() - started)
     reasons: list[str] = []
-    for candidate in result.candidates:
+    for candidate in checking_order(problem, result.candidates):
         plan = build_plan(problem, candidate, result.history)
         problems = plan_violations(
             plan,

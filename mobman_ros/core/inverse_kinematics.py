@@ -15,6 +15,8 @@ Positions are in ``map`` (m), angles in rad, rates per second. A ``Profile`` is 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mobman_ros.core.errors import UnreachableError
@@ -134,6 +136,43 @@ def advance_platform(
     big = -(b + np.where(b >= 0.0, root, -root))  # the larger-magnitude root, stable form
     step = np.where(big != 0.0, c / np.where(big != 0.0, big, 1.0), 0.0)
     return np.stack((position[..., 0] + step * ux, position[..., 1] + step * uy), axis=-1), valid
+
+
+def track_platform(
+    start: np.ndarray, heading: np.ndarray, ee_xy: np.ndarray, reach: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Platform positions along one trajectory by repeated :func:`advance_platform` steps.
+
+    start: (2,) P at the first sample (m); heading: (S,) rad; ee_xy: (S, 2) m; reach: (S,) m.
+    Each step goes along the mean heading of its two samples. Returns positions (S, 2) and a
+    mask (S,), False where a step had no real root. Scalar arithmetic: one trajectory only.
+    """
+    count = heading.size
+    positions = np.empty((count, 2))
+    stepped = np.ones(count, dtype=bool)
+    px, py = float(start[0]), float(start[1])
+    positions[0] = px, py
+    headings, ex, ey, rho = (
+        heading.tolist(),
+        ee_xy[:, 0].tolist(),
+        ee_xy[:, 1].tolist(),
+        reach.tolist(),
+    )
+    for k in range(1, count):
+        mid = 0.5 * (headings[k - 1] + headings[k])
+        ux, uy = math.cos(mid), math.sin(mid)
+        ox, oy = px - ex[k], py - ey[k]
+        b = ux * ox + uy * oy
+        c = ox * ox + oy * oy - rho[k] * rho[k]
+        disc = b * b - c
+        if disc < 0.0:
+            stepped[k] = False
+            disc = 0.0
+        big = -(b + math.copysign(math.sqrt(disc), b if b != 0.0 else 1.0))
+        step = c / big if big != 0.0 else 0.0
+        px, py = px + step * ux, py + step * uy
+        positions[k] = px, py
+    return positions, stepped
 
 
 def platform_speed(

@@ -35,6 +35,7 @@ from mobman_ros.core.inverse_kinematics import (
     platform_speed,
     reach_profile,
     start_configuration,
+    track_platform,
     yaw_profile,
 )
 from mobman_ros.core.kinematics import manipulability_of
@@ -180,14 +181,7 @@ class PlanningProblem:
             self.robot, _at(shoulder, 0), (ee[0][:, 2], ee[1][:, 2], ee[2][:, 2]), self.branch
         )
         reach = reach_profile(self.robot, _at(shoulder, 0), elbow)
-        platform = np.empty((times.size, 2))
-        platform[0] = self.q0[:2]
-        stepped = np.ones(times.size, dtype=bool)
-        for k in range(1, times.size):
-            mid = 0.5 * (heading[0][0, k - 1] + heading[0][0, k])
-            platform[k], stepped[k] = advance_platform(
-                platform[k - 1], np.asarray(mid), ee[0][k, :2], np.asarray(reach[0][k])
-            )
+        platform, stepped = track_platform(self.q0[:2], heading[0][0], ee[0][:, :2], reach[0])
         motion = self._motion(x, times, ee, heading, shoulder, platform[None])
         clear = ~self._collides(motion.q[0, :, :2], motion.q[0, :, 2], 0.0)
         motion.valid &= (elbow_ok & stepped & clear)[None]

@@ -11,10 +11,13 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from matplotlib.figure import Figure
 from matplotlib.image import imread
 
 from mobman_ros.cli.plan import COLUMNS, main
 from mobman_ros.core.plan import Plan
+from mobman_ros.figures.convergence import history_arrays
+from mobman_ros.figures.scene import draw_scene, footprint_indices
 
 
 @pytest.fixture(scope="module")
@@ -244,3 +247,33 @@ def test_no_feasible_plan_exits_1_with_the_reason(
     assert "no feasible motion" in lines[0]
     assert "False" in printed_row(done.stdout)["feasible"]
     assert not output.exists()
+
+
+def test_footprints_are_drawn_at_each_interval_and_at_the_end() -> None:
+    t = np.arange(101) * 0.05  # 0 .. 5 s
+    np.testing.assert_array_equal(footprint_indices(t, 0.5), np.arange(0, 101, 10))
+    uneven = np.array([0.0, 0.3, 0.6, 0.9, 1.0, 1.2])
+    # Marks at 0, 0.5 and 1.0 s: the first samples at or after them, then the last one.
+    np.testing.assert_array_equal(footprint_indices(uneven, 0.5), [0, 2, 4, 5])
+
+
+def test_scene_draws_one_outline_per_footprint_and_each_obstacle() -> None:
+    t = np.linspace(0.0, 1.0, 11)
+    base = np.column_stack((t, np.zeros_like(t)))
+    ee = np.column_stack((t, np.ones_like(t), np.ones_like(t)))
+    square = [[3.0, 3.0], [4.0, 3.0], [4.0, 4.0], [3.0, 4.0]]
+    axes = Figure().subplots()
+    draw_scene(axes, t, ee, base, np.zeros_like(t), 1.4, 1.0, obstacles=[square])
+    assert len(axes.patches) == 3 + 1  # footprints at 0, 0.5 and 1 s, one obstacle
+    outline = axes.patches[1].get_xy()[:4]  # first footprint (heading 0 at the origin)
+    np.testing.assert_allclose(outline, [[0.7, -0.5], [0.7, 0.5], [-0.7, 0.5], [-0.7, -0.5]])
+
+
+def test_history_arrays_turn_nulls_into_gaps() -> None:
+    history = [
+        {"generation": 0, "best_cost": None, "mean_cost": None, "best_so_far": None},
+        {"generation": 1, "best_cost": 2.0, "mean_cost": 3.0, "best_so_far": 2.0},
+    ]
+    arrays = history_arrays(history)
+    np.testing.assert_array_equal(arrays["generation"], [0, 1])
+    assert np.isnan(arrays["best_cost"][0]) and arrays["mean_cost"][1] == 3.0

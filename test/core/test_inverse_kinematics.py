@@ -184,7 +184,7 @@ def test_elbow_from_height_agrees_with_the_start_ik():
 
 @pytest.mark.xfail(
     strict=True,
-    reason="inverse_kinematics.elbow_from_height line 99 (and problem._via_point line 285): "
+    reason="inverse_kinematics.elbow_from_height (and PlanningProblem._via_point likewise): "
     "on branch -1 the forearm angle is pi - asin(sine), in (pi/2, 3pi/2), never wrapped; a "
     "forearm pointing back and down (theta5 + theta6 < -pi/2) gets theta6 + 2 pi, outside "
     "the elbow bounds although the same pose at theta6 is inside them",

@@ -135,7 +135,7 @@ def test_regenerations_depend_on_the_repair_seed(scenario, population):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="problem._individual_keys line 380: np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) "
+    reason="problem._individual_keys: np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) "
     "is computed outside the np.errstate(over='ignore') block, so any repair.seed >= 2 emits "
     "'RuntimeWarning: overflow encountered in scalar multiply' on every evaluate",
 )

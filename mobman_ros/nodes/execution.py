@@ -1,0 +1,379 @@
+"""The fake robot's motion: a differential-drive base driven by its wheels and a 3-joint arm.
+
+Pure numpy (no ROS). A :class:`PlanFollower` holds the robot state and the plans it was
+given; :meth:`PlanFollower.step` advances to a ROS time:
+
+- the base integrates the unicycle from the wheels, ``v = r (w_r + w_l) / 2``,
+  ``w = r (w_r - w_l) / track``: over each substep the wheel angle increments (from the quintic
+  interpolation of the wheel trajectory's angles, rates and accelerations, eqs 29-39) give
+  ``ds = r (d_r + d_l) / 2`` and ``d_heading = r (d_r - d_l) / track``, integrated exactly as
+  an arc. A plan that asks for a sideways step therefore shows up as tracking error;
+- the arm follows its trajectory by quintic interpolation of position, velocity and
+  acceleration.
+
+Plans keep their stamps' timing: a plan runs from its stamp, so one that becomes due late
+joins at ``elapsed = now - stamp``; it is accepted only when the robot's state then is within
+``tolerance`` of the plan's (m for x, y; rad for the angles), otherwise refused and the
+current motion goes on. Tracking figures compare the robot with the plan's reference (the
+base trajectory, else the planned path, plus the arm trajectory) at every step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from mobman_ros.core.dynamics import actuator_torques
+from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.trajectories import interpolate_quintic
+from mobman_ros.nodes.conversions import (
+    BaseTrajectoryArrays,
+    JointTrajectoryArrays,
+    stamp_text,
+    wrap_angle,
+)
+
+NS = 1_000_000_000
+
+
+@dataclass
+class PathReference:
+    """Platform poses (S, 3) ``[x, y, heading]`` at times t (S,) s from the plan's stamp,
+    from a planned_path (linear interpolation)."""
+
+    t: np.ndarray
+    pose: np.ndarray
+
+
+@dataclass
+class ExecutablePlan:
+    """Checked arm and wheel trajectories of one stamp, plus the tracking reference."""
+
+    stamp_ns: int
+    arm: JointTrajectoryArrays
+    wheels: JointTrajectoryArrays
+    base: BaseTrajectoryArrays | None = None
+    path: PathReference | None = None
+
+    @property
+    def duration(self) -> float:
+        return max(self.arm.duration, self.wheels.duration)
+
+    @property
+    def name(self) -> str:
+        return stamp_text(self.stamp_ns)
+
+    def arm_at(self, elapsed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Arm positions, rates (3,) and efforts (3,) at ``elapsed`` s."""
+        a = self.arm
+        pos, vel, _ = interpolate_quintic(
+            a.t, a.positions, a.velocities, a.accelerations, np.array([elapsed])
+        )
+        effort = np.array([np.interp(elapsed, a.t, a.effort[:, j]) for j in range(3)])
+        return pos[0], vel[0], effort
+
+    def wheels_at(self, elapsed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Wheel angles and rates (M, 2) at times (M,) and the efforts (2,) at the last."""
+        w = self.wheels
+        angles, rates, _ = interpolate_quintic(
+            w.t, w.positions, w.velocities, w.accelerations, elapsed
+        )
+        last = float(np.clip(elapsed[-1], w.t[0], w.t[-1]))
+        effort = np.array([np.interp(last, w.t, w.effort[:, j]) for j in range(2)])
+        return angles, rates, effort
+
+    @cached_property
+    def _base_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        assert self.base is not None
+        return self.base.world_motion()
+
+    def attach_base(self, base: BaseTrajectoryArrays) -> None:
+        """Add the base trajectory (the tracking reference) after the plan was made."""
+        self.base = base
+        self.__dict__.pop("_base_motion", None)
+
+    def base_at(self, elapsed: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Reference platform pose (3,) and its world rates (3,), or None without one."""
+        if self.base is not None:
+            pose, rates, accelerations = self._base_motion
+            p, v, _ = interpolate_quintic(
+                self.base.t, pose, rates, accelerations, np.array([elapsed])
+            )
+            return p[0], v[0]
+        if self.path is not None and self.path.t.size >= 2:
+            t, pose = self.path.t, self.path.pose
+            e = float(np.clip(elapsed, t[0], t[-1]))
+            p = np.array([np.interp(e, t, pose[:, j]) for j in range(3)])
+            k = int(np.clip(np.searchsorted(t, e) - 1, 0, t.size - 2))
+            return p, (pose[k + 1] - pose[k]) / (t[k + 1] - t[k])
+        return None
+
+    def reference_q(self, elapsed: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Reference ``q`` (6,) and base world rates (3,) at ``elapsed``, or None."""
+        base = self.base_at(elapsed)
+        if base is None:
+            return None
+        arm, _, _ = self.arm_at(elapsed)
+        return np.concatenate((base[0], arm)), base[1]
+
+
+def check_pairing(arm: JointTrajectoryArrays, wheels: JointTrajectoryArrays) -> None:
+    """Arm and wheel trajectories of one plan must share the stamp; ScenarioError if not."""
+    if arm.stamp_ns != wheels.stamp_ns:
+        raise ScenarioError(
+            f"arm stamp {stamp_text(arm.stamp_ns)} and wheel stamp "
+            f"{stamp_text(wheels.stamp_ns)} differ"
+        )
+
+
+@dataclass
+class RobotState:
+    """pose (3,) ``[x, y, heading]`` [m, m, rad] in the odom frame; arm, arm_rates (3,);
+    wheel_angles, wheel_rates (2,) ``[right, left]``; twist (2,) ``[v, w]`` body frame;
+    effort (5,) ``[right_wheel, left_wheel, theta4, theta5, theta6]`` N m."""
+
+    pose: np.ndarray
+    arm: np.ndarray
+    arm_rates: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    wheel_angles: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    wheel_rates: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    twist: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    effort: np.ndarray = field(default_factory=lambda: np.zeros(5))
+
+    @property
+    def q(self) -> np.ndarray:
+        return np.concatenate((self.pose, self.arm))
+
+
+def drive_arc(pose: np.ndarray, distance: float, turn: float) -> np.ndarray:
+    """Pose after driving ``distance`` (m) along an arc that turns by ``turn`` (rad)."""
+    x, y, heading = pose
+    if abs(turn) > 1e-9:
+        radius = distance / turn
+        x += radius * (math.sin(heading + turn) - math.sin(heading))
+        y -= radius * (math.cos(heading + turn) - math.cos(heading))
+    else:
+        x += distance * math.cos(heading + turn / 2.0)
+        y += distance * math.sin(heading + turn / 2.0)
+    return np.array([x, y, heading + turn])
+
+
+@dataclass
+class Tracking:
+    """Running tracking figures of the executing plan (m, m/s)."""
+
+    samples: int = 0
+    ee_max: float = 0.0
+    ee_sq: float = 0.0
+    base_max: float = 0.0
+    slip_max: float = 0.0
+
+    def add(self, ee_error: float, base_error: float, slip: float) -> None:
+        self.samples += 1
+        self.ee_max = max(self.ee_max, ee_error)
+        self.ee_sq += ee_error * ee_error
+        self.base_max = max(self.base_max, base_error)
+        self.slip_max = max(self.slip_max, slip)
+
+    def values(self) -> dict[str, float | int]:
+        rms = math.sqrt(self.ee_sq / self.samples) if self.samples else 0.0
+        return {
+            "ee_error_max_m": self.ee_max,
+            "ee_error_rms_m": rms,
+            "base_error_max_m": self.base_max,
+            "slip_max_m_s": self.slip_max,
+            "tracking_samples": self.samples,
+        }
+
+
+@dataclass
+class Event:
+    """Something the node reports: level (OK, WARN, ERROR), state, message, values."""
+
+    level: str
+    state: str
+    message: str
+    values: dict = field(default_factory=dict)
+
+
+class PlanFollower:
+    """The fake robot: state, queued plans, the executing plan and its tracking."""
+
+    def __init__(
+        self,
+        robot: RobotParams,
+        q0: np.ndarray,
+        time_ns: int,
+        tolerance: float = 0.05,
+        substeps: int = 5,
+    ) -> None:
+        self.robot = robot
+        self.tolerance = tolerance
+        self.substeps = substeps
+        self.state = RobotState(pose=np.array(q0[:3], float), arm=np.array(q0[3:], float))
+        self.state.effort = self._holding_torques()
+        self.current: ExecutablePlan | None = None
+        self.queue: list[ExecutablePlan] = []
+        self.tracking = Tracking()
+        self.time_ns = time_ns
+        self.events: list[Event] = []
+        self.last_plan: str = ""
+
+    # -- plans ---------------------------------------------------------------------------
+    def offer(self, plan: ExecutablePlan) -> None:
+        """Queue a plan; it starts at its stamp. Plans queued at or after its stamp are
+        dropped (a newer plan replaces them). ScenarioError when it is already over."""
+        if plan.stamp_ns + int(plan.duration * NS) <= self.time_ns:
+            raise ScenarioError(
+                f"plan {plan.name} ended {(self.time_ns - plan.stamp_ns) / NS - plan.duration:.3f}"
+                " s ago"
+            )
+        dropped = [p.name for p in self.queue if p.stamp_ns >= plan.stamp_ns]
+        self.queue = [p for p in self.queue if p.stamp_ns < plan.stamp_ns] + [plan]
+        message = f"queued plan {plan.name}, starts in {(plan.stamp_ns - self.time_ns) / NS:.3f} s"
+        if dropped:
+            message += f"; replaces queued plan(s) {', '.join(dropped)}"
+        self.events.append(Event("OK", "queued", message, {"plan": plan.name}))
+
+    def plans(self) -> list[ExecutablePlan]:
+        return ([self.current] if self.current else []) + self.queue
+
+    # -- time ----------------------------------------------------------------------------
+    def step(self, now_ns: int) -> None:
+        """Advance the robot to ROS time ``now_ns``, switching to plans as they fall due."""
+        t = self.time_ns
+        while self.queue and self.queue[0].stamp_ns <= now_ns:
+            plan = self.queue.pop(0)
+            switch = max(plan.stamp_ns, t)
+            self._advance(t, switch)
+            t = switch
+            self._activate(plan, t)
+        self._advance(t, max(now_ns, t))
+        self.time_ns = max(now_ns, t)
+
+    def _activate(self, plan: ExecutablePlan, time_ns: int) -> None:
+        elapsed = (time_ns - plan.stamp_ns) / NS
+        mismatch = self.start_mismatch(plan, elapsed)
+        if elapsed >= plan.duration or mismatch > self.tolerance:
+            why = (
+                "it was over when it fell due"
+                if elapsed >= plan.duration
+                else f"its state at {elapsed:.3f} s is {mismatch:.4f} from the robot's "
+                f"(start_tolerance {self.tolerance})"
+            )
+            self.events.append(
+                Event("ERROR", "refused", f"refused plan {plan.name}: {why}", {"plan": plan.name})
+            )
+            return
+        if self.current is not None:
+            self.events.append(
+                Event(
+                    "WARN",
+                    "preempted",
+                    f"preempted plan {self.current.name} by plan {plan.name}",
+                    {"plan": self.current.name, "by": plan.name, **self.tracking.values()},
+                )
+            )
+        self.current = plan
+        self.last_plan = plan.name
+        self.tracking = Tracking()
+        self.events.append(
+            Event(
+                "OK",
+                "executing",
+                f"executing plan {plan.name}",
+                {"plan": plan.name, "joined_at_s": elapsed, "start_mismatch": mismatch},
+            )
+        )
+
+    def start_mismatch(self, plan: ExecutablePlan, elapsed: float) -> float:
+        """Largest difference between the robot and the plan at ``elapsed``: arm joints and
+        heading (rad), platform position (m; only with a base reference)."""
+        arm, _, _ = plan.arm_at(elapsed)
+        mismatch = float(np.max(np.abs(wrap_angle(arm - self.state.arm))))
+        base = plan.base_at(elapsed)
+        if base is not None:
+            pose = base[0]
+            mismatch = max(
+                mismatch,
+                float(np.hypot(*(pose[:2] - self.state.pose[:2]))),
+                abs(float(wrap_angle(pose[2] - self.state.pose[2]))),
+            )
+        return mismatch
+
+    def _advance(self, t0_ns: int, t1_ns: int) -> None:
+        plan = self.current
+        if plan is None or t1_ns <= t0_ns:
+            return
+        e0, e1 = (t0_ns - plan.stamp_ns) / NS, (t1_ns - plan.stamp_ns) / NS
+        finished = e1 >= plan.duration
+        e1 = min(e1, plan.duration)
+        times = np.linspace(e0, e1, self.substeps + 1)
+        angles, rates, wheel_effort = plan.wheels_at(times)
+        r, track = self.robot.wheel_radius, self.robot.track
+        pose = self.state.pose
+        for k in range(self.substeps):
+            d_right, d_left = angles[k + 1] - angles[k]
+            pose = drive_arc(pose, r * (d_right + d_left) / 2.0, r * (d_right - d_left) / track)
+        state = self.state
+        state.pose = pose
+        state.wheel_angles = state.wheel_angles + (angles[-1] - angles[0])
+        state.arm, state.arm_rates, arm_effort = plan.arm_at(e1)
+        state.wheel_rates = rates[-1]
+        state.twist = np.array(
+            [r * (rates[-1, 0] + rates[-1, 1]) / 2.0, r * (rates[-1, 0] - rates[-1, 1]) / track]
+        )
+        state.effort = np.concatenate((wheel_effort, arm_effort))
+        self._track(plan, e1)
+        if finished:
+            self.events.append(
+                Event(
+                    "OK",
+                    "done",
+                    f"done plan {plan.name}",
+                    {"plan": plan.name, **self.tracking.values()},
+                )
+            )
+            self.current = None
+            state.arm_rates, state.wheel_rates, state.twist = np.zeros(3), np.zeros(2), np.zeros(2)
+            state.effort = self._holding_torques()
+
+    def _track(self, plan: ExecutablePlan, elapsed: float) -> None:
+        reference = plan.reference_q(elapsed)
+        if reference is None:
+            return
+        q_ref, base_rates = reference
+        q = self.state.q
+        ee_error = float(
+            np.linalg.norm(
+                forward_kinematics(self.robot, q) - forward_kinematics(self.robot, q_ref)
+            )
+        )
+        base_error = float(np.hypot(*(q[:2] - q_ref[:2])))
+        heading = q[2]
+        slip = float(abs(-base_rates[0] * math.sin(heading) + base_rates[1] * math.cos(heading)))
+        self.tracking.add(ee_error, base_error, slip)
+
+    def _holding_torques(self) -> np.ndarray:
+        q = self.state.q
+        return actuator_torques(self.robot, q, np.zeros(6), np.zeros(6))
+
+    def status(self) -> Event:
+        """The current state as an event (for the periodic diagnostic)."""
+        if self.current is not None:
+            elapsed = (self.time_ns - self.current.stamp_ns) / NS
+            return Event(
+                "OK",
+                "executing",
+                f"executing plan {self.current.name}",
+                {"plan": self.current.name, "elapsed_s": elapsed, **self.tracking.values()},
+            )
+        values = {"last_plan": self.last_plan, "queued": len(self.queue)}
+        if self.last_plan:
+            values.update(self.tracking.values())
+        return Event("OK", "idle", "idle", values)

@@ -1,0 +1,229 @@
+"""``mobman_fake_robot``: executes the planner's trajectories like a differential-drive robot.
+
+Interface (msg_docs/fake_robot_node.md): ``arm_trajectory``, ``wheel_trajectory``,
+``base_trajectory`` and ``planned_path`` in (latched, as the planner publishes them);
+``joint_states``, ``odom``, ``ee_pose``, ``markers`` and ``/diagnostics`` out at ``rate``.
+
+A plan is the arm and wheel trajectories of one ``header.stamp``; it is checked (joint
+names, strictly increasing ``time_from_start``, finite values), queued, and started at its
+stamp if the robot is then within ``start_tolerance`` of it; base_trajectory (else
+planned_path) is the tracking reference. The motion itself is
+:class:`mobman_ros.nodes.execution.PlanFollower`.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import rclpy
+import rclpy.logging
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from mobman_ros.core.errors import PlanningInputError
+from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
+from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.execution import Event, ExecutablePlan, PathReference, PlanFollower
+from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
+
+NODE_NAME = "mobman_fake_robot"
+STATUS_NAME = f"{NODE_NAME}: execution"
+STATUS_PERIOD_S = 0.5
+KEEP_STAMPS = 8  # trajectory parts kept while waiting for the rest of their plan
+
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+LATCHED_IN = QoSProfile(
+    depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class FakeRobotNode(Node):
+    """Simulated mobile manipulator following the published plans."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self._settings = fake_robot_settings(declare(self, fake_robot_specs()))
+        s = self._settings
+        self._follower = PlanFollower(
+            s.robot, s.initial_q, self._now_ns(), s.start_tolerance, s.substeps
+        )
+        self._parts: dict[int, dict[str, object]] = {}
+        self._started: set[int] = set()
+        self._joint_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
+        self._odom_pub = self.create_publisher(Odometry, "odom", STATE_QOS)
+        self._ee_pub = self.create_publisher(PoseStamped, "ee_pose", STATE_QOS)
+        self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
+        self.create_subscription(JointTrajectory, "arm_trajectory", self._on_arm, LATCHED_IN)
+        self.create_subscription(JointTrajectory, "wheel_trajectory", self._on_wheels, LATCHED_IN)
+        self.create_subscription(
+            MultiDOFJointTrajectory, "base_trajectory", self._on_base, LATCHED_IN
+        )
+        self.create_subscription(Path, "planned_path", self._on_path, LATCHED_IN)
+        self._marker_every = max(1, round(s.rate / s.marker_rate))
+        self._status_every = max(1, round(s.rate * STATUS_PERIOD_S))
+        self._ticks = 0
+        self.create_timer(1.0 / s.rate, self._tick)
+        q = s.initial_q
+        self.get_logger().info(
+            f"ready at x={q[0]:.3f} y={q[1]:.3f} heading={q[2]:.4f}, arm "
+            f"[{q[3]:.4f}, {q[4]:.4f}, {q[5]:.4f}] rad, {s.rate:g} Hz"
+        )
+
+    # -- trajectory parts ------------------------------------------------------------------
+    def _on_arm(self, msg: JointTrajectory) -> None:
+        self._part(
+            msg, "arm", lambda: cv.joint_trajectory_arrays(msg, ARM_JOINT_NAMES, "arm_trajectory")
+        )
+
+    def _on_wheels(self, msg: JointTrajectory) -> None:
+        self._part(
+            msg,
+            "wheels",
+            lambda: cv.joint_trajectory_arrays(msg, WHEEL_JOINT_NAMES, "wheel_trajectory"),
+        )
+
+    def _on_base(self, msg: MultiDOFJointTrajectory) -> None:
+        self._part(msg, "base", lambda: cv.base_trajectory_arrays(msg))
+
+    def _on_path(self, msg: Path) -> None:
+        def convert() -> PathReference:
+            stamp = cv.time_ns(msg.header.stamp)
+            t = np.array([(cv.time_ns(p.header.stamp) - stamp) * 1e-9 for p in msg.poses])
+            pose = np.array(
+                [
+                    [p.pose.position.x, p.pose.position.y, cv.quaternion_yaw(p.pose.orientation)]
+                    for p in msg.poses
+                ]
+            ).reshape(-1, 3)
+            if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(pose)):
+                raise PlanningInputError("planned_path needs increasing stamps and finite poses")
+            pose[:, 2] = np.unwrap(pose[:, 2])
+            return PathReference(t, pose)
+
+        self._part(msg, "path", convert)
+
+    def _part(self, msg, kind: str, convert) -> None:
+        stamp = cv.time_ns(msg.header.stamp)
+        name = cv.stamp_text(stamp)
+        try:
+            value = convert()
+        except PlanningInputError as exc:
+            if kind in ("arm", "wheels"):
+                self._emit(Event("ERROR", "refused", f"refused plan {name}: {exc}", {"plan": name}))
+                self._parts.setdefault(stamp, {})["refused"] = True
+            else:
+                self._emit(
+                    Event(
+                        "WARN", "reference", f"plan {name}: {kind} ignored: {exc}", {"plan": name}
+                    )
+                )
+            return
+        parts = self._parts.setdefault(stamp, {})
+        parts[kind] = value
+        for plan in self._follower.plans():  # a reference arriving after its plan
+            if plan.stamp_ns == stamp and kind == "base":
+                plan.attach_base(value)
+            if plan.stamp_ns == stamp and kind == "path" and plan.path is None:
+                plan.path = value
+        if stamp not in self._started and "arm" in parts and "wheels" in parts:
+            if parts.get("refused"):
+                return
+            self._started.add(stamp)
+            plan = ExecutablePlan(
+                stamp, parts["arm"], parts["wheels"], parts.get("base"), parts.get("path")
+            )
+            try:
+                self._follower.offer(plan)
+            except PlanningInputError as exc:
+                self._emit(Event("ERROR", "refused", f"refused plan {name}: {exc}", {"plan": name}))
+            self._flush_events()
+        for old in sorted(self._parts)[:-KEEP_STAMPS]:
+            del self._parts[old]
+        self._started = {s for s in self._started if s in self._parts}
+
+    # -- simulation ------------------------------------------------------------------------
+    def _tick(self) -> None:
+        now = self._now_ns()
+        self._follower.step(now)
+        state = self._follower.state
+        s = self._settings
+        q = state.q
+        self._joint_pub.publish(
+            cv.joint_state_msg(
+                now,
+                ARM_JOINT_NAMES + WHEEL_JOINT_NAMES,
+                np.concatenate((state.arm, state.wheel_angles)),
+                np.concatenate((state.arm_rates, state.wheel_rates)),
+                np.concatenate((state.effort[2:5], state.effort[0:2])),
+            )
+        )
+        self._odom_pub.publish(
+            cv.odometry_msg(now, s.frame_id, s.child_frame_id, state.pose, state.twist)
+        )
+        self._ee_pub.publish(cv.ee_pose_msg(s.robot, q, now, s.frame_id))
+        if self._ticks % self._marker_every == 0:
+            self._marker_pub.publish(
+                MarkerArray(markers=cv.robot_markers(s.robot, q, s.frame_id, now))
+            )
+        if self._ticks % self._status_every == 0:
+            self._emit(self._follower.status())
+        self._flush_events()
+        self._ticks += 1
+
+    def _flush_events(self) -> None:
+        events, self._follower.events = self._follower.events, []
+        for event in events:
+            self._emit(event)
+
+    def _emit(self, event: Event) -> None:
+        values = {"state": event.state, **event.values}
+        status = cv.diagnostic_status(STATUS_NAME, event.level, event.message, values, NODE_NAME)
+        self._diag_pub.publish(cv.diagnostic_array(self._now_ns(), [status]))
+        if event.state != "idle" and not (event.state == "executing" and "elapsed_s" in values):
+            log = {"OK": self.get_logger().info, "WARN": self.get_logger().warn}.get(
+                event.level, self.get_logger().error
+            )
+            figures = ", ".join(
+                f"{k} {v:.4g}" for k, v in event.values.items() if isinstance(v, float)
+            )
+            log(event.message + (f" ({figures})" if figures else ""))
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``fake_robot_node``: init, spin, shut down."""
+    rclpy.init(args=args)
+    try:
+        node = FakeRobotNode()
+    except PlanningInputError as exc:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
+        rclpy.try_shutdown()
+        sys.exit(2)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

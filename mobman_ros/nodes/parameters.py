@@ -1,0 +1,375 @@
+"""The nodes' ROS parameters: specifications, descriptors and the typed settings they make.
+
+Every planner parameter maps onto a field of the core's Scenario, RobotParams,
+GeneticSettings or RepairSettings (``robot.<field>``, ``ga.<field>``, ``repair.<field>``,
+``weights.eps``...), so validation is the core's: :func:`planner_settings` builds the
+settings from a flat ``{name: value}`` mapping and raises the core's PlanningInputError with
+its message, which the nodes return as the reason of a refused parameter set.
+Conventions: NaN means "automatic" (``goal.*``) or "uniform box" (``robot.platform_inertia``);
+pairs ``[lower, upper]`` and the five torque limits are double arrays.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.inverse_kinematics import start_configuration
+from mobman_ros.core.optimizers.genetic import GeneticSettings
+from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.scenario import RepairSettings, Scenario, scenario_from_dict
+from mobman_ros.nodes.conversions import parse_polygons
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One declared parameter: default (its type is the parameter's type), description and
+    an optional inclusive range."""
+
+    name: str
+    default: Any
+    description: str
+    float_range: tuple[float, float] | None = None
+    integer_range: tuple[int, int] | None = None
+
+    def descriptor(self) -> ParameterDescriptor:
+        descriptor = ParameterDescriptor(name=self.name, description=self.description)
+        if self.float_range is not None:
+            lo, hi = self.float_range
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+            ]
+        if self.integer_range is not None:
+            lo, hi = self.integer_range
+            descriptor.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+        return descriptor
+
+
+_ROBOT_DESCRIPTIONS = {
+    "platform_length": "[l3] footprint length along the heading, m",
+    "platform_width": "[d3] footprint width across the heading, m",
+    "platform_height": "[h3] platform height, m (drawing only)",
+    "platform_mass": "[m3] platform mass, kg",
+    "platform_inertia": "platform inertia about the vertical through P, kg m^2; NaN = box",
+    "wheel_radius": "[r] driving wheel radius, m",
+    "track": "[R] distance between the driving wheels, m",
+    "column_length": "[l4] vertical column from P to the shoulder, m",
+    "column_mass": "[m4] column mass, kg",
+    "upper_arm_length": "[l5] upper arm length, m",
+    "upper_arm_mass": "[m5] upper arm mass, kg",
+    "forearm_length": "[l6] forearm length, m",
+    "forearm_mass": "[m6] forearm mass, kg",
+    "gravity": "gravity along -z, m/s^2",
+    "yaw_limits": "theta4 bounds [lower, upper], rad (eq 16)",
+    "shoulder_limits": "theta5 bounds [lower, upper], rad (eq 16)",
+    "elbow_limits": "theta6 bounds [lower, upper], rad (eq 16)",
+    "torque_limits": "torque bounds [right_wheel, left_wheel, theta4, theta5, theta6], N m (eq 19)",
+}
+
+_GA_DESCRIPTIONS = {
+    "population_size": ("individuals per generation", (2, 100_000)),
+    "generations": ("evaluated populations (generation 0 is the random one)", (1, 100_000)),
+    "crossover_probability": ("single-point crossover probability p_c", (0.0, 1.0)),
+    "mutation_probability": ("bitwise mutation probability p_m", (0.0, 1.0)),
+    "bits_per_parameter": ("bits per encoded acceleration (eq 40)", (1, 32)),
+    "immigration_fraction": ("share of each population replaced by random genomes", (0.0, 1.0)),
+    "scaling_multiple": ("expected copies of the best after linear fitness scaling", (1.0, 10.0)),
+    "penalty_fraction": ("torque penalty f_p as a fraction of f_max (eq 42)", (0.0, 1.0)),
+    "seed": ("random seed: same seed and inputs give the same plan", (0, 2**63 - 1)),
+}
+
+_REPAIR_DESCRIPTIONS = {
+    "heading_step": "eq 41 random-walk step Delta for theta3, rad",
+    "shoulder_step": "eq 41 random-walk step Delta for theta5, rad",
+    "max_multiple": "eq 41 multiples r drawn from [-max_multiple, max_multiple]",
+    "attempts": "eq 41 draws per invalid via-point before the individual is infeasible",
+    "seed": "seed of the eq 41 draws",
+}
+
+
+def robot_specs() -> list[ParameterSpec]:
+    """``robot.<field>`` for every RobotParams field, defaults the paper's robot."""
+    defaults = RobotParams()
+    specs = []
+    for f in dataclasses.fields(RobotParams):
+        value = getattr(defaults, f.name)
+        if value is None:
+            value = math.nan
+        elif isinstance(value, tuple):
+            value = [float(v) for v in value]
+        else:
+            value = float(value)
+        specs.append(ParameterSpec(f"robot.{f.name}", value, _ROBOT_DESCRIPTIONS[f.name]))
+    return specs
+
+
+def planner_specs() -> list[ParameterSpec]:
+    """Every parameter of ``mobman_planner`` (msg_docs/planner_node.md)."""
+    scenario_defaults = Scenario.__dataclass_fields__
+    specs = [
+        ParameterSpec("frame_id", "map", "planning frame of ee_path, obstacles and all outputs"),
+        ParameterSpec(
+            "state_timeout",
+            1.0,
+            "odom/joint_states older than this (s) are not used",
+            float_range=(0.0, 3600.0),
+        ),
+        ParameterSpec(
+            "handover_delay",
+            1.0,
+            "a plan replacing a moving one starts this long (s) after the request; must exceed "
+            "the planning time and start_lead",
+            float_range=(0.05, 60.0),
+        ),
+        ParameterSpec(
+            "handover_retries",
+            2,
+            "replans with a later handover when planning was too slow",
+            integer_range=(0, 10),
+        ),
+        ParameterSpec(
+            "start_lead",
+            0.2,
+            "a plan from rest starts this long (s) after it is published",
+            float_range=(0.0, 10.0),
+        ),
+        ParameterSpec(
+            "replan_on_obstacles", True, "replan the last path when the obstacles change"
+        ),
+        ParameterSpec(
+            "static_obstacles",
+            "",
+            "obstacle polygons in the planning frame, Nav2 style '[[[x, y], [x, y], ...], ...]'",
+        ),
+        ParameterSpec(
+            "duration",
+            float(scenario_defaults["duration"].default),
+            "T, s: duration of a path whose pose stamps do not increase (rest-to-rest timing)",
+            float_range=(0.01, 3600.0),
+        ),
+        ParameterSpec(
+            "via_points", 20, "N via-points t_j = j T / (N - 1)", integer_range=(3, 1000)
+        ),
+        ParameterSpec(
+            "output_dt",
+            0.05,
+            "sample spacing of the published trajectories, s",
+            float_range=(0.001, 10.0),
+        ),
+        ParameterSpec(
+            "safety_margin",
+            0.05,
+            "footprint growth for the via-point obstacle test, m",
+            float_range=(0.0, 10.0),
+        ),
+        ParameterSpec("weights.eps", 1.0, "eps of eq 21: weight of integral(tau^T tau dt)"),
+        ParameterSpec("weights.lam", 1.0, "lam of eq 21: weight of integral((w_m - w) dt)"),
+        ParameterSpec("start.x", 0.0, "start platform x, m (when no robot state is fresh)"),
+        ParameterSpec("start.y", 0.0, "start platform y, m (when no robot state is fresh)"),
+        ParameterSpec("start.heading", 0.0, "start platform heading theta3, rad"),
+        ParameterSpec("start.elbow", "up", "elbow branch of the start IK: 'up' or 'down'"),
+        ParameterSpec("goal.heading", math.nan, "theta3 at T, rad; NaN = automatic"),
+        ParameterSpec("goal.shoulder", math.nan, "theta5 at T, rad; NaN = the start shoulder"),
+        ParameterSpec(
+            "acceleration_bounds.heading",
+            [-1.0, 1.0],
+            "bounds [lower, upper] of the encoded theta3 boundary accelerations, rad/s^2",
+        ),
+        ParameterSpec(
+            "acceleration_bounds.shoulder",
+            [-1.0, 1.0],
+            "bounds [lower, upper] of the encoded theta5 boundary accelerations, rad/s^2",
+        ),
+    ]
+    repair = RepairSettings()
+    for f in dataclasses.fields(RepairSettings):
+        value = getattr(repair, f.name)
+        integer = isinstance(value, int)
+        specs.append(
+            ParameterSpec(
+                f"repair.{f.name}",
+                value if integer else float(value),
+                _REPAIR_DESCRIPTIONS[f.name],
+                integer_range=(0, 2**62) if integer else None,
+            )
+        )
+    specs += robot_specs()
+    ga = GeneticSettings()
+    for f in dataclasses.fields(GeneticSettings):
+        value = getattr(ga, f.name)
+        text, bounds = _GA_DESCRIPTIONS[f.name]
+        if isinstance(value, int):
+            specs.append(ParameterSpec(f"ga.{f.name}", value, text, integer_range=bounds))
+        else:
+            specs.append(ParameterSpec(f"ga.{f.name}", float(value), text, float_range=bounds))
+    return specs
+
+
+def fake_robot_specs() -> list[ParameterSpec]:
+    """Every parameter of ``mobman_fake_robot`` (msg_docs/fake_robot_node.md)."""
+    return [
+        ParameterSpec("rate", 50.0, "simulation and publishing rate, Hz", (1.0, 1000.0)),
+        ParameterSpec("substeps", 5, "integration substeps per tick", integer_range=(1, 100)),
+        ParameterSpec("marker_rate", 10.0, "robot marker rate, Hz", (0.1, 100.0)),
+        ParameterSpec("frame_id", "map", "frame of odom, ee_pose and markers (the planning frame)"),
+        ParameterSpec("child_frame_id", "base_link", "odom child frame (the platform at P)"),
+        ParameterSpec(
+            "start_tolerance",
+            0.05,
+            "largest start mismatch accepted, m for x, y and rad for angles",
+            (0.0, 100.0),
+        ),
+        ParameterSpec("initial.x", 3.163, "initial platform x, m"),
+        ParameterSpec("initial.y", -0.581, "initial platform y, m"),
+        ParameterSpec("initial.heading", 2.6779, "initial platform heading, rad"),
+        ParameterSpec(
+            "initial.ee", [2.0, 0.0, 1.0], "initial end-effector [x, y, z], m; the arm by IK"
+        ),
+        ParameterSpec("initial.elbow", "up", "elbow branch of the initial IK: 'up' or 'down'"),
+        *robot_specs(),
+    ]
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """The planner's parameters, checked: the template Scenario (path placeholder) and the
+    node's own settings."""
+
+    template: Scenario
+    frame_id: str
+    state_timeout: float
+    handover_delay: float
+    handover_retries: int
+    start_lead: float
+    replan_on_obstacles: bool
+    static_obstacles: tuple[np.ndarray, ...]
+
+
+# Placeholder path of the template; every request replaces it.
+_PLACEHOLDER_PATH = [[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]]
+
+
+def robot_from_parameters(values: Mapping[str, Any]) -> RobotParams:
+    """RobotParams from the ``robot.*`` values (NaN inertia = box); the core's errors."""
+    fields = {}
+    for f in dataclasses.fields(RobotParams):
+        value = values[f"robot.{f.name}"]
+        if f.name == "platform_inertia" and isinstance(value, float) and math.isnan(value):
+            value = None
+        elif isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+            value = [float(v) for v in value]
+        fields[f.name] = value
+    return RobotParams.from_dict(fields)
+
+
+def planner_settings(values: Mapping[str, Any]) -> PlannerSettings:
+    """Settings from flat parameter values; raises the core's PlanningInputError."""
+
+    def pick(prefix: str) -> dict[str, Any]:
+        return {k[len(prefix) :]: v for k, v in values.items() if k.startswith(prefix)}
+
+    goal = {k: (None if _is_nan(v) else v) for k, v in pick("goal.").items()}
+    mapping = {
+        "path": {"waypoints": _PLACEHOLDER_PATH, "duration": values["duration"]},
+        "start": pick("start."),
+        "goal": goal,
+        "acceleration_bounds": {k: list(v) for k, v in pick("acceleration_bounds.").items()},
+        "weights": pick("weights."),
+        "via_points": values["via_points"],
+        "output_dt": values["output_dt"],
+        "safety_margin": values["safety_margin"],
+        "ga": pick("ga."),
+        "repair": pick("repair."),
+        "name": "ros",
+    }
+    robot = robot_from_parameters(values)
+    template = scenario_from_dict(mapping).with_changes(robot=robot)
+    frame_id = str(values["frame_id"])
+    if not frame_id:
+        raise ScenarioError("frame_id must name the planning frame, got ''")
+    handover_delay, start_lead = float(values["handover_delay"]), float(values["start_lead"])
+    if not handover_delay > start_lead:
+        raise ScenarioError(
+            f"handover_delay ({handover_delay} s) must exceed start_lead ({start_lead} s), so a "
+            "handover plan never starts before the plan it replaces"
+        )
+    return PlannerSettings(
+        template=template,
+        frame_id=frame_id,
+        state_timeout=float(values["state_timeout"]),
+        handover_delay=handover_delay,
+        handover_retries=int(values["handover_retries"]),
+        start_lead=start_lead,
+        replan_on_obstacles=bool(values["replan_on_obstacles"]),
+        static_obstacles=parse_polygons(str(values["static_obstacles"])),
+    )
+
+
+@dataclass(frozen=True)
+class FakeRobotSettings:
+    """The fake robot's parameters, checked; ``initial_q`` (6,) from the initial IK."""
+
+    robot: RobotParams
+    rate: float
+    substeps: int
+    marker_rate: float
+    frame_id: str
+    child_frame_id: str
+    start_tolerance: float
+    initial_q: np.ndarray
+
+
+def fake_robot_settings(values: Mapping[str, Any]) -> FakeRobotSettings:
+    """Settings from flat parameter values; raises the core's PlanningInputError (an
+    unreachable initial end-effector is an UnreachableError)."""
+    robot = robot_from_parameters(values)
+    ee = [float(v) for v in values["initial.ee"]]
+    if len(ee) != 3 or not all(math.isfinite(v) for v in ee):
+        raise ScenarioError(f"initial.ee must be 3 finite numbers [x, y, z], got {ee}")
+    pose = tuple(float(values[f"initial.{k}"]) for k in ("x", "y", "heading"))
+    if not all(math.isfinite(v) for v in pose):
+        raise ScenarioError(f"initial.x, y and heading must be finite, got {list(pose)}")
+    q0 = start_configuration(robot, pose, np.array(ee), str(values["initial.elbow"]))
+    for name in ("frame_id", "child_frame_id"):
+        if not values[name]:
+            raise ScenarioError(f"{name} must not be empty")
+    return FakeRobotSettings(
+        robot=robot,
+        rate=float(values["rate"]),
+        substeps=int(values["substeps"]),
+        marker_rate=float(values["marker_rate"]),
+        frame_id=str(values["frame_id"]),
+        child_frame_id=str(values["child_frame_id"]),
+        start_tolerance=float(values["start_tolerance"]),
+        initial_q=q0,
+    )
+
+
+def declare(node: Any, specs: Sequence[ParameterSpec]) -> dict[str, Any]:
+    """Declare ``specs`` on an rclpy node; returns the current values (overrides applied)."""
+    for spec in specs:
+        node.declare_parameter(spec.name, spec.default, spec.descriptor())
+    return current_values(node, specs)
+
+
+def current_values(node: Any, specs: Sequence[ParameterSpec]) -> dict[str, Any]:
+    """``{name: value}`` of the declared parameters (arrays as lists)."""
+    return {spec.name: plain_value(node.get_parameter(spec.name).value) for spec in specs}
+
+
+def plain_value(value: Any) -> Any:
+    """A parameter value with arrays (``array.array``, numpy, tuples) as lists."""
+    if isinstance(value, (str, bytes, bool, int, float)) or value is None:
+        return value
+    return list(value)
+
+
+def _is_nan(value: Any) -> bool:
+    return isinstance(value, float) and math.isnan(value)

@@ -1,0 +1,507 @@
+"""``mobman_planner``: plans end-effector paths with the paper's GA and publishes trajectories.
+
+Interface (msg_docs/planner_node.md): ``ee_path`` (nav_msgs/Path), ``obstacles``
+(geometry_msgs/PolygonInstanceStamped), ``odom`` and ``joint_states`` in; ``arm_trajectory``,
+``wheel_trajectory``, ``base_trajectory``, ``planned_path``, ``markers`` (all latched) and
+``/diagnostics`` out; services ``~/replan`` and ``~/cancel`` (std_srvs/Trigger).
+
+Threads: the executor (callbacks, services) never plans. One worker thread plans the latest
+request (:mod:`mobman_ros.nodes.worker`); a newer request stops the running GA at its next
+generation, and a plan is published only while its request is still the latest.
+
+Where a plan starts (msg_docs/trajectories.md, "Handover"): while a published plan is still
+executing, at the handover time ``t_h = now + handover_delay`` from the state that plan has
+then (positions and velocities), stamped ``t_h``; a plan that is not ready by ``t_h`` is
+dropped and planned again with a later ``t_h``. Otherwise at rest, from the robot's state
+(odom + joint_states, fresher than ``state_timeout``) or else from the ``start.*``
+parameters, stamped ``start_lead`` after it is published.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+import rclpy.logging
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PolygonInstanceStamped
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+from visualization_msgs.msg import MarkerArray
+
+from mobman_ros.core.errors import PlanningInputError
+from mobman_ros.core.handover import scenario_from_state
+from mobman_ros.core.optimizers.base import GenerationRecord
+from mobman_ros.core.planner import PlanResult, plan_scenario
+from mobman_ros.core.problem import PlanningProblem
+from mobman_ros.core.scenario import Scenario
+from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.obstacle_store import ObstacleStore
+from mobman_ros.nodes.parameters import (
+    PlannerSettings,
+    current_values,
+    declare,
+    plain_value,
+    planner_settings,
+    planner_specs,
+)
+from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
+from mobman_ros.nodes.worker import LatestRequestWorker, Request
+
+NODE_NAME = "mobman_planner"
+STATUS_PLANNING = f"{NODE_NAME}: planning"
+STATUS_INPUTS = f"{NODE_NAME}: inputs"
+PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
+
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+VOLATILE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@dataclass(frozen=True)
+class PathRequest:
+    """What a request plans: waypoints (K, 3) [m] and optional times (K,) [s]."""
+
+    waypoints: np.ndarray
+    times: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class StartChoice:
+    """Where a request's plan starts: the scenario, wheel angles (2,), the stamp for a
+    handover (ns, also the deadline) or None (stamped at publish), and a label."""
+
+    scenario: Scenario
+    wheel_angles: np.ndarray
+    handover_ns: int | None
+    kind: str
+
+
+class ProgressProblem(PlanningProblem):
+    """The planning problem, remembering the figures of each batch's best individual."""
+
+    best_figures: tuple[float, float] = (math.nan, math.nan)
+
+    def evaluate(self, x: np.ndarray):  # noqa: ANN201 - the core's ProblemEvaluation
+        figures = super().evaluate(x)
+        cost = np.where(figures.valid, figures.cost, np.inf)
+        if np.isfinite(cost).any():
+            k = int(np.argmin(cost))
+            self.best_figures = (
+                float(figures.total_torque[k]),
+                float(figures.manipulability_sum[k]),
+            )
+        return figures
+
+
+class PlannerNode(Node):
+    """The planner: inputs to requests, requests to plans in a worker, plans to messages."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self._specs = planner_specs()
+        self._settings: PlannerSettings = planner_settings(declare(self, self._specs))
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._lock = threading.RLock()  # inputs, settings, timeline
+        self._obstacles = ObstacleStore(self._settings.static_obstacles)
+        self._last_path: PathRequest | None = None
+        self._odom: tuple[Odometry, int] | None = None
+        self._joints: tuple[JointState, int] | None = None
+        self._timeline = PlanTimeline()
+        self._marker_ids: set[tuple[str, int]] = set()
+
+        group = ReentrantCallbackGroup()
+        self._arm_pub = self.create_publisher(JointTrajectory, "arm_trajectory", LATCHED)
+        self._wheel_pub = self.create_publisher(JointTrajectory, "wheel_trajectory", LATCHED)
+        self._base_pub = self.create_publisher(MultiDOFJointTrajectory, "base_trajectory", LATCHED)
+        self._path_pub = self.create_publisher(Path, "planned_path", LATCHED)
+        self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", VOLATILE)
+        self.create_subscription(Path, "ee_path", self._on_path, VOLATILE, callback_group=group)
+        # Latched and volatile obstacle publishers are both heard; an unchanged polygon is
+        # ignored, so hearing one twice replans once.
+        for qos in (LATCHED, VOLATILE):
+            self.create_subscription(
+                PolygonInstanceStamped, "obstacles", self._on_obstacle, qos, callback_group=group
+            )
+        self.create_subscription(
+            Odometry, "odom", self._on_odom, qos_profile_sensor_data, callback_group=group
+        )
+        self.create_subscription(
+            JointState,
+            "joint_states",
+            self._on_joints,
+            qos_profile_sensor_data,
+            callback_group=group,
+        )
+        self.create_service(Trigger, "~/replan", self._on_replan, callback_group=group)
+        self.create_service(Trigger, "~/cancel", self._on_cancel, callback_group=group)
+        self._worker = LatestRequestWorker(self._plan_request, self._on_worker_error)
+        if self._settings.static_obstacles:
+            self._publish_markers(self._timeline.last)
+        self.get_logger().info(
+            f"ready: planning in '{self._settings.frame_id}', "
+            f"{len(self._settings.static_obstacles)} static obstacle(s)"
+        )
+
+    # -- parameters ------------------------------------------------------------------------
+    def _check_parameters(self, parameters: list) -> SetParametersResult:
+        values = current_values(self, self._specs)
+        values.update({p.name: plain_value(p.value) for p in parameters})
+        try:
+            planner_settings(values)
+        except PlanningInputError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters: list) -> None:
+        settings = planner_settings(current_values(self, self._specs))
+        with self._lock:
+            self._settings = settings
+            changed = self._obstacles.set_static(settings.static_obstacles)
+        names = ", ".join(p.name for p in parameters)
+        self.get_logger().info(f"parameters set ({names}); they apply to the next plan")
+        if changed:
+            self._obstacles_changed("static_obstacles")
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_path(self, msg: Path) -> None:
+        try:
+            waypoints, times = cv.path_waypoints(msg, self._settings.frame_id)
+        except PlanningInputError as exc:
+            self._report(STATUS_INPUTS, "ERROR", f"ee_path refused: {exc}", {})
+            return
+        request = PathRequest(waypoints, times)
+        with self._lock:
+            self._last_path = request
+        self._submit("ee_path", request)
+
+    def _on_obstacle(self, msg: PolygonInstanceStamped) -> None:
+        try:
+            obstacle_id, polygon = cv.polygon_points(msg, self._settings.frame_id)
+        except PlanningInputError as exc:
+            self._report(
+                STATUS_INPUTS,
+                "ERROR",
+                f"obstacle refused (not stored): {exc}",
+                {"id": msg.polygon.id},
+            )
+            return
+        with self._lock:
+            changed = self._obstacles.upsert(obstacle_id, polygon)
+        if changed:
+            what = "removed" if polygon is None else "set"
+            self._obstacles_changed(f"obstacle id {obstacle_id} {what}")
+
+    def _obstacles_changed(self, what: str) -> None:
+        with self._lock:
+            count = len(self._obstacles.polygons())
+            path, replan = self._last_path, self._settings.replan_on_obstacles
+        self._report(STATUS_INPUTS, "OK", f"{what}; {count} obstacle(s)", {"obstacles": count})
+        self._publish_markers(self._timeline.last)
+        if replan and path is not None:
+            self._submit("obstacles", path)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        with self._lock:
+            self._odom = (msg, self._now_ns())
+
+    def _on_joints(self, msg: JointState) -> None:
+        with self._lock:
+            self._joints = (msg, self._now_ns())
+
+    def _on_replan(self, _request: Trigger.Request, response: Trigger.Response):
+        with self._lock:
+            path = self._last_path
+        if path is None:
+            response.success = False
+            response.message = "nothing to replan: no valid path has arrived on ee_path yet"
+            return response
+        request = self._submit("replan", path)
+        response.success = True
+        response.message = f"request {request.id} queued: replan of the last path"
+        return response
+
+    def _on_cancel(self, _request: Trigger.Request, response: Trigger.Response):
+        ids = self._worker.cancel()
+        response.success = bool(ids)
+        response.message = (
+            f"cancelled request {', '.join(map(str, ids))}" if ids else "nothing to cancel"
+        )
+        return response
+
+    def _submit(self, source: str, path: PathRequest) -> Request:
+        request, dropped = self._worker.submit(source, path)
+        if dropped is not None:
+            self._report(
+                STATUS_PLANNING,
+                "WARN",
+                f"request {dropped.id} superseded by request {request.id} before it started",
+                {"request": dropped.id, "by": request.id},
+            )
+        self.get_logger().info(f"request {request.id} ({source}) queued")
+        return request
+
+    # -- planning (worker thread) -------------------------------------------------------------
+    def _plan_request(self, request: Request, should_stop) -> None:
+        with self._lock:
+            settings = self._settings
+            obstacles = self._obstacles.polygons()
+        attempts = settings.handover_retries + 1
+        for attempt in range(attempts):
+            try:
+                start = self._choose_start(request.payload, settings, obstacles)
+                problem = ProgressProblem(start.scenario)
+            except PlanningInputError as exc:
+                self._fail(request, str(exc))
+                return
+            deadline = start.handover_ns
+            progress = self._progress_reporter(request, problem)
+
+            def stop(deadline: int | None = deadline) -> bool:
+                return should_stop() or (deadline is not None and self._now_ns() > deadline)
+
+            result = plan_scenario(
+                start.scenario, on_generation=progress, should_stop=stop, problem=problem
+            )
+            if should_stop():
+                self._stopped(request)
+                return
+            late = deadline is not None and self._now_ns() > deadline
+            if result.plan is None and not late:
+                self._fail(request, result.message)
+                return
+            if late:
+                self._report(
+                    STATUS_PLANNING,
+                    "WARN",
+                    f"request {request.id}: planning took {result.wall_time_s:.2f} s, past the "
+                    f"handover (handover_delay {settings.handover_delay} s); "
+                    + ("retrying with a later handover" if attempt + 1 < attempts else "giving up"),
+                    {"request": request.id, "attempt": attempt + 1},
+                )
+                continue
+            self._publish(request, start, result, settings)
+            return
+        self._fail(request, f"no plan ready before the handover in {attempts} attempt(s)")
+
+    def _choose_start(
+        self, path: PathRequest, settings: PlannerSettings, obstacles: tuple[np.ndarray, ...]
+    ) -> StartChoice:
+        template = settings.template.with_changes(obstacles=obstacles)
+        now = self._now_ns()
+        with self._lock:
+            busy = self._timeline.busy(now)
+            if busy:
+                handover = now + int(settings.handover_delay * NS)
+                q, qd, wheels = self._timeline.state(handover)
+            robot = None if busy else self._fresh_robot_state(now, settings.state_timeout)
+        if busy:
+            scenario = scenario_from_state(template, q, path.waypoints, path.times, qd=qd)
+            return StartChoice(scenario, wheels, handover, "handover")
+        if robot is not None:
+            q, wheels = robot
+            if template.goal_heading is not None:  # the turn to the goal is the short one
+                q[2] += 2 * math.pi * round((template.goal_heading - q[2]) / (2 * math.pi))
+            scenario = scenario_from_state(template, q, path.waypoints, path.times)
+            return StartChoice(scenario, wheels, None, "robot state")
+        scenario = template.with_changes(waypoints=path.waypoints, times=path.times)
+        return StartChoice(scenario, np.zeros(2), None, "start parameters")
+
+    def _fresh_robot_state(self, now: int, timeout: float) -> tuple[np.ndarray, np.ndarray] | None:
+        if self._odom is None or self._joints is None:
+            return None
+        (odom, odom_ns), (joints, joints_ns) = self._odom, self._joints
+        if min(odom_ns, joints_ns) < now - timeout * NS:
+            return None
+        if odom.header.frame_id != self._settings.frame_id:
+            self.get_logger().warn(
+                f"odom is in frame '{odom.header.frame_id}', not '{self._settings.frame_id}': "
+                "not used",
+                throttle_duration_sec=10.0,
+            )
+            return None
+        try:
+            return cv.robot_state(odom, joints)
+        except PlanningInputError as exc:
+            self.get_logger().warn(f"robot state not used: {exc}", throttle_duration_sec=10.0)
+            return None
+
+    def _progress_reporter(self, request: Request, problem: ProgressProblem):
+        last = [-math.inf]
+
+        def report(record: GenerationRecord) -> None:
+            now = time.monotonic()
+            if now - last[0] < PROGRESS_PERIOD_S:
+                return
+            last[0] = now
+            torque, manipulability = problem.best_figures
+            self._report(
+                STATUS_PLANNING,
+                "OK",
+                f"request {request.id}: generation {record.generation}",
+                {
+                    "request": request.id,
+                    "generation": record.generation,
+                    "best_cost": record.best_cost,
+                    "mean_cost": record.mean_cost,
+                    "best_so_far": record.best_so_far,
+                    "total_torque": torque,
+                    "manipulability_sum": manipulability,
+                    "valid": record.valid_count,
+                    "evaluations": record.evaluations,
+                    "elapsed_s": record.elapsed_s,
+                },
+            )
+
+        return report
+
+    def _publish(
+        self, request: Request, start: StartChoice, result: PlanResult, settings: PlannerSettings
+    ) -> None:
+        plan = result.plan
+        assert plan is not None
+        robot, frame = start.scenario.robot, settings.frame_id
+        wheel_motion = cv.wheel_motion(plan, robot, start.wheel_angles)
+        with self._worker.lock:
+            if not self._worker.is_current(request.id):
+                self._stopped(request)
+                return
+            stamp = start.handover_ns
+            if stamp is None:
+                stamp = self._now_ns() + int(settings.start_lead * NS)
+            base = cv.base_trajectory_msg(plan, stamp, frame)
+            path = cv.planned_path_msg(plan, stamp, frame)
+            arm = cv.arm_trajectory_msg(plan, stamp, frame)
+            wheels = cv.wheel_trajectory_msg(plan, robot, stamp, frame, start.wheel_angles)
+            record = PublishedPlan(stamp, plan, *wheel_motion)
+            with self._lock:
+                self._timeline.add(record)
+            self._base_pub.publish(base)
+            self._path_pub.publish(path)
+            self._arm_pub.publish(arm)
+            self._wheel_pub.publish(wheels)
+        self._publish_markers(record)
+        metrics = plan.metrics
+        name = cv.stamp_text(stamp)
+        self._report(
+            STATUS_PLANNING,
+            "OK",
+            f"request {request.id}: plan {name} published ({start.kind})",
+            {
+                "request": request.id,
+                "source": request.source,
+                "plan": name,
+                "start": start.kind,
+                "starts_in_s": (stamp - self._now_ns()) / NS,
+                "duration_s": plan.duration,
+                "total_torque": float(metrics["total_torque"]),
+                "manipulability_sum": float(metrics["manipulability_sum"]),
+                "cost": float(metrics["cost"]),
+                "generations": len(result.optimizer.history),
+                "evaluations": result.optimizer.evaluations,
+                "wall_time_s": result.wall_time_s,
+                "obstacles": len(start.scenario.obstacles),
+            },
+        )
+        self.get_logger().info(
+            f"request {request.id}: plan {name} ({start.kind}), total torque "
+            f"{metrics['total_torque']:.1f}, manipulability {metrics['manipulability_sum']:.3f}, "
+            f"{result.wall_time_s:.2f} s"
+        )
+
+    def _fail(self, request: Request, reason: str) -> None:
+        self._report(
+            STATUS_PLANNING,
+            "ERROR",
+            f"request {request.id} failed: {reason}",
+            {"request": request.id, "source": request.source},
+        )
+
+    def _stopped(self, request: Request) -> None:
+        reason = self._worker.stop_reason(request.id)
+        self._report(
+            STATUS_PLANNING,
+            "WARN",
+            f"request {request.id} {reason}",
+            {"request": request.id, "source": request.source},
+        )
+
+    def _on_worker_error(self, request: Request, exc: BaseException) -> None:
+        self.get_logger().error(f"request {request.id}: internal error {exc!r}")
+        self._fail(request, f"internal error {exc!r}")
+
+    # -- outputs ---------------------------------------------------------------------------
+    def _publish_markers(self, record: PublishedPlan | None) -> None:
+        with self._lock:
+            named = self._obstacles.named()
+            robot, frame = self._settings.template.robot, self._settings.frame_id
+        now = self._now_ns()
+        markers = cv.obstacle_markers(named, frame, now)
+        if record is not None:
+            markers += cv.plan_markers(record.plan, robot, frame, record.stamp_ns)
+        with self._lock:
+            stale = cv.deleted_markers(self._marker_ids, markers, frame, now)
+            self._marker_ids = {(m.ns, m.id) for m in markers}
+            self._marker_pub.publish(MarkerArray(markers=stale + markers))
+
+    def _report(self, name: str, level: str, message: str, values: dict) -> None:
+        status = cv.diagnostic_status(name, level, message, values, hardware_id=NODE_NAME)
+        self._diag_pub.publish(cv.diagnostic_array(self._now_ns(), [status]))
+        log = {"OK": self.get_logger().info, "WARN": self.get_logger().warn}.get(
+            level, self.get_logger().error
+        )
+        if level != "OK" or name != STATUS_PLANNING or "generation" not in message:
+            log(message)
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def destroy_node(self) -> None:
+        self._worker.stop()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``planner_node``: init, spin a MultiThreadedExecutor, shut down."""
+    rclpy.init(args=args)
+    try:
+        node = PlannerNode()
+    except PlanningInputError as exc:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
+        rclpy.try_shutdown()
+        sys.exit(2)
+    executor = MultiThreadedExecutor(num_threads=4)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""The planner's record of what it has published: which plan the robot executes when.
+
+Stamps are honoured (msg_docs/trajectories.md): a plan runs from its ``header.stamp`` and
+replaces every earlier plan from then on, so at time t the robot follows the last published
+plan whose stamp is <= t (at rest at its end once it is over). A new plan therefore drops
+the recorded plans stamped at or after its own stamp; they never start.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mobman_ros.core.handover import state_at
+from mobman_ros.core.plan import Plan
+from mobman_ros.core.trajectories import interpolate_quintic
+
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class PublishedPlan:
+    """A published plan: stamp (ns) and its wheel motion (S, 2) as published."""
+
+    stamp_ns: int
+    plan: Plan
+    wheel_angles: np.ndarray
+    wheel_rates: np.ndarray
+    wheel_accelerations: np.ndarray
+
+    @property
+    def end_ns(self) -> int:
+        return self.stamp_ns + int(round(self.plan.duration * NS))
+
+    def state(self, time_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``q, qd`` (6,) and wheel angles (2,) at ROS time ``time_ns`` (clamped to the plan)."""
+        elapsed = (time_ns - self.stamp_ns) / NS
+        q, qd, _ = state_at(self.plan, elapsed)
+        wheels, _, _ = interpolate_quintic(
+            self.plan.t,
+            self.wheel_angles,
+            self.wheel_rates,
+            self.wheel_accelerations,
+            np.array([elapsed]),
+        )
+        return q, qd, wheels[0]
+
+
+class PlanTimeline:
+    """The published plans that may still matter, oldest first (at most ``keep``)."""
+
+    def __init__(self, keep: int = 8) -> None:
+        self._plans: list[PublishedPlan] = []
+        self._keep = keep
+
+    def add(self, record: PublishedPlan) -> None:
+        """Record a newly published plan; plans stamped at or after it are dropped."""
+        self._plans = [p for p in self._plans if p.stamp_ns < record.stamp_ns][-self._keep + 1 :]
+        self._plans.append(record)
+
+    @property
+    def last(self) -> PublishedPlan | None:
+        return self._plans[-1] if self._plans else None
+
+    def busy(self, time_ns: int) -> bool:
+        """Whether a published plan is executing or still to start at ``time_ns``."""
+        return bool(self._plans) and time_ns < self._plans[-1].end_ns
+
+    def active(self, time_ns: int) -> PublishedPlan | None:
+        """The plan the robot follows at ``time_ns`` (the first one before any starts)."""
+        if not self._plans:
+            return None
+        started = [p for p in self._plans if p.stamp_ns <= time_ns]
+        return started[-1] if started else self._plans[0]
+
+    def state(self, time_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``q, qd`` (6,) and wheel angles (2,) of the robot at ``time_ns`` per the plans."""
+        record = self.active(time_ns)
+        if record is None:
+            raise LookupError("no plan has been published")
+        return record.state(time_ns)

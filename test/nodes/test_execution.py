@@ -1,0 +1,173 @@
+"""The fake robot's motion (mobman_ros.nodes.execution), driven from messages, no ROS graph."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mobman_ros.core.handover import scenario_from_state, state_at
+from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.core.planner import plan_scenario
+from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
+from mobman_ros.core.scenario import load_scenario
+from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.execution import ExecutablePlan, PlanFollower, drive_arc
+
+NS = 1_000_000_000
+T0 = 1_700_000_000 * NS
+TICK = NS // 50
+
+
+@pytest.fixture(scope="module")
+def paper(config_dir):
+    scenario = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    return scenario, plan_scenario(scenario).plan
+
+
+def executable(plan, robot, stamp, wheels=(0.0, 0.0), base=True) -> ExecutablePlan:
+    """The plan as the fake robot receives it: through the three messages."""
+    arm = cv.joint_trajectory_arrays(cv.arm_trajectory_msg(plan, stamp, "map"), ARM_JOINT_NAMES)
+    wheel = cv.joint_trajectory_arrays(
+        cv.wheel_trajectory_msg(plan, robot, stamp, "map", wheels), WHEEL_JOINT_NAMES
+    )
+    reference = cv.base_trajectory_arrays(cv.base_trajectory_msg(plan, stamp, "map"))
+    return ExecutablePlan(stamp, arm, wheel, reference if base else None)
+
+
+def run(follower: PlanFollower, until_ns: int, log: list | None = None) -> None:
+    t = follower.time_ns
+    while t < until_ns:
+        t += TICK
+        follower.step(t)
+        if log is not None:
+            log.append((t, follower.state.q.copy(), follower.state.wheel_angles.copy()))
+
+
+def test_drive_arc_hand_values():
+    np.testing.assert_allclose(
+        drive_arc(np.zeros(3), math.pi / 2, math.pi / 2), [1, 1, math.pi / 2]
+    )
+    np.testing.assert_allclose(drive_arc(np.array([1.0, 2.0, math.pi]), 2.0, 0.0), [-1, 2, math.pi])
+
+
+def test_constant_wheel_rates_drive_a_circle(paper):
+    scenario, _ = paper
+    robot = scenario.robot
+    # w_r = 25, w_l = 15 rad/s: v = r (w_r + w_l) / 2 = 1 m/s, w = r (w_r - w_l) / track = 0.5
+    t = np.linspace(0.0, 2 * math.pi / 0.5, 50)
+    names = WHEEL_JOINT_NAMES
+    wheels = cv.JointTrajectoryArrays(
+        T0,
+        names,
+        t,
+        np.outer(t, [25.0, 15.0]),
+        np.tile([25.0, 15.0], (50, 1)),
+        np.zeros((50, 2)),
+        np.zeros((50, 2)),
+    )
+    arm = cv.JointTrajectoryArrays(
+        T0,
+        ARM_JOINT_NAMES,
+        t,
+        np.zeros((50, 3)),
+        np.zeros((50, 3)),
+        np.zeros((50, 3)),
+        np.zeros((50, 3)),
+    )
+    follower = PlanFollower(robot, np.zeros(6), T0 - TICK)
+    follower.offer(ExecutablePlan(T0, arm, wheels))
+    log = []
+    run(follower, T0 + int(t[-1] / 2 * NS), log)  # about half a turn
+    end_time, q, _ = log[-1]
+    turn = 0.5 * (end_time - T0) / NS  # radius v / w = 2 m about (0, 2)
+    np.testing.assert_allclose(q[:3], [2 * math.sin(turn), 2 - 2 * math.cos(turn), turn], atol=1e-9)
+    assert turn == pytest.approx(math.pi, abs=0.011)
+    radius = np.hypot(np.array([s[1][0] for s in log]), np.array([s[1][1] for s in log]) - 2.0)
+    np.testing.assert_allclose(radius, 2.0, atol=1e-9)
+
+
+def test_the_paper_plan_is_tracked_within_a_centimetre_without_slip(paper):
+    scenario, plan = paper
+    follower = PlanFollower(scenario.robot, plan.q[0], T0 - 5 * TICK)
+    follower.offer(executable(plan, scenario.robot, T0))
+    run(follower, T0 + 6 * NS)
+    done = [e for e in follower.events if e.state == "done"]
+    assert len(done) == 1 and follower.current is None
+    values = done[0].values
+    assert values["ee_error_max_m"] < 0.01
+    assert values["slip_max_m_s"] < 1e-3
+    assert values["tracking_samples"] == pytest.approx(250, abs=2)
+    ee = forward_kinematics(scenario.robot, follower.state.q)
+    np.testing.assert_allclose(ee, [-2.0, 2.0, 2.0], atol=0.01)
+    np.testing.assert_allclose(follower.state.arm, plan.q[-1, 3:], atol=1e-12)
+    assert np.all(follower.state.twist == 0.0)
+
+
+def test_a_start_beyond_tolerance_is_refused_and_the_robot_stays(paper):
+    scenario, plan = paper
+    q0 = plan.q[0].copy()
+    q0[0] += 0.2
+    follower = PlanFollower(scenario.robot, q0, T0 - TICK, tolerance=0.05)
+    follower.offer(executable(plan, scenario.robot, T0))
+    run(follower, T0 + NS)
+    refused = [e for e in follower.events if e.state == "refused"]
+    assert len(refused) == 1 and "0.2000 from the robot's" in refused[0].message
+    np.testing.assert_array_equal(follower.state.q, q0)
+
+
+def test_a_late_plan_joins_on_its_stamps_timeline(paper):
+    scenario, plan = paper
+    follower = PlanFollower(scenario.robot, plan.q[0], T0 + 3 * TICK)  # 60 ms late
+    follower.offer(executable(plan, scenario.robot, T0))
+    run(follower, T0 + 4 * TICK)
+    executing = next(e for e in follower.events if e.state == "executing")
+    assert executing.values["joined_at_s"] == pytest.approx(0.06)
+    assert follower.current is not None
+
+
+def test_a_plan_that_is_over_is_refused(paper):
+    scenario, plan = paper
+    follower = PlanFollower(scenario.robot, plan.q[0], T0 + 6 * NS)
+    with pytest.raises(Exception, match="ended"):
+        follower.offer(executable(plan, scenario.robot, T0))
+
+
+def test_handover_switches_at_the_stamp_without_a_jump(paper):
+    """A plan from the state at t_h (positions and velocities) continues the motion."""
+    scenario, first = paper
+    robot = scenario.robot
+    handover = T0 + int(2.0 * NS) + 7 * NS // 1000  # between ticks
+    q, qd, _ = state_at(first, (handover - T0) / NS)
+    waypoints = np.array([[-2.0, 2.3, 1.8]])  # joined to the current ee
+    second = plan_scenario(scenario_from_state(scenario, q, waypoints, qd=qd)).plan
+    assert second is not None
+    np.testing.assert_allclose(second.q[0], q, atol=1e-9)
+    follower = PlanFollower(robot, first.q[0], T0 - TICK)
+    follower.offer(executable(first, robot, T0))
+    log = []
+    run(follower, T0 + NS, log)
+    first_exec = executable(first, robot, T0)
+    wheels = first_exec.wheels_at(np.array([(handover - T0) / NS]))[0][0]
+    follower.offer(executable(second, robot, handover, wheels=wheels))
+    run(follower, handover + int(second.duration * NS) + NS, log)
+    states = [e.state for e in follower.events]
+    assert states.count("preempted") == 1 and states[-1] == "done"
+    assert follower.events[-1].values["ee_error_max_m"] < 0.01
+    q_log = np.array([s[1] for s in log])
+    dt = TICK / NS
+    # no position or velocity jump: second differences stay within what the planned
+    # accelerations allow (a 1 cm jump would give 1e-2)
+    peak_qdd = np.max(np.abs(np.vstack((first.qdd, second.qdd))), axis=0)
+    second_difference = np.abs(np.diff(q_log, n=2, axis=0))
+    assert np.all(second_difference <= 1.5 * peak_qdd * dt**2 + 2e-4)
+    times = np.array([s[0] for s in log])
+    k = int(np.searchsorted(times, handover))  # the first tick after the switch
+    elapsed = (times[k] - handover) / NS
+    assert 0 < elapsed <= dt
+    np.testing.assert_allclose(q_log[k], state_at(second, elapsed)[0], atol=2e-3)
+    np.testing.assert_allclose(q_log[k], state_at(first, (times[k] - T0) / NS)[0], atol=2e-3)
+    np.testing.assert_allclose(
+        forward_kinematics(robot, follower.state.q), waypoints[-1], atol=0.01
+    )

@@ -1,0 +1,137 @@
+"""Node parameters: specs, the YAML files and validation by the core (no ROS graph)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from mobman_ros.core.errors import PolygonError, ScenarioError, UnreachableError
+from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.core.optimizers.genetic import GeneticSettings
+from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.scenario import RepairSettings, load_scenario
+from mobman_ros.nodes.parameters import (
+    fake_robot_settings,
+    fake_robot_specs,
+    planner_settings,
+    planner_specs,
+)
+
+
+def defaults(specs) -> dict:
+    return {s.name: s.default for s in specs}
+
+
+def flatten(mapping: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def file_values(path, node: str) -> dict:
+    return flatten(yaml.safe_load(path.read_text())[node]["ros__parameters"])
+
+
+def test_every_core_setting_is_a_described_parameter():
+    names = {s.name for s in planner_specs()}
+    for cls, prefix in (
+        (RobotParams, "robot."),
+        (GeneticSettings, "ga."),
+        (RepairSettings, "repair."),
+    ):
+        assert {f"{prefix}{f.name}" for f in dataclasses.fields(cls)} <= names
+    assert {"weights.eps", "weights.lam", "goal.heading", "start.elbow", "frame_id"} <= names
+    for spec in planner_specs() + fake_robot_specs():
+        descriptor = spec.descriptor()
+        assert descriptor.description, spec.name
+        if spec.float_range:
+            lo, hi = spec.float_range
+            assert lo <= spec.default <= hi, spec.name
+        if spec.integer_range:
+            lo, hi = spec.integer_range
+            assert lo <= spec.default <= hi, spec.name
+
+
+def test_planner_yaml_is_the_paper_mixed_scenario(config_dir):
+    values = defaults(planner_specs())
+    from_file = file_values(config_dir / "planner.yaml", "mobman_planner")
+    assert set(from_file) <= set(values), set(from_file) - set(values)
+    values.update(from_file)
+    settings = planner_settings(values)
+    paper = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    ours = settings.template.with_changes(waypoints=paper.waypoints).to_dict()
+    expected = paper.to_dict()
+    ours.pop("name"), expected.pop("name")
+    assert ours == expected
+    assert settings.frame_id == "map" and settings.replan_on_obstacles
+    assert settings.static_obstacles == ()
+
+
+def test_yaml_float_parameters_are_written_as_floats(config_dir):
+    """ROS parameters are statically typed: a double written as `1` would be refused."""
+    specs = {s.name: s.default for s in planner_specs() + fake_robot_specs()}
+    for path, node in (
+        ("planner.yaml", "mobman_planner"),
+        ("fake_robot.yaml", "mobman_fake_robot"),
+    ):
+        for name, value in file_values(config_dir / path, node).items():
+            assert type(value) is type(specs[name]), f"{path}: {name} = {value!r}"
+
+
+def test_nan_goals_mean_automatic_and_nan_inertia_means_box():
+    settings = planner_settings(defaults(planner_specs()))
+    assert settings.template.goal_heading is None and settings.template.goal_shoulder is None
+    assert settings.template.robot.platform_inertia is None
+    values = defaults(planner_specs()) | {"goal.heading": 1.5, "robot.platform_inertia": 9.0}
+    settings = planner_settings(values)
+    assert settings.template.goal_heading == 1.5
+    assert settings.template.robot.yaw_inertia == 9.0
+
+
+@pytest.mark.parametrize(
+    ("changes", "error", "expected"),
+    [
+        ({"robot.wheel_radius": -0.05}, ScenarioError, "robot.wheel_radius must be a finite"),
+        ({"robot.yaw_limits": [1.0, -1.0]}, ScenarioError, "yaw_limits needs lower < upper"),
+        ({"robot.torque_limits": [1.0, 2.0]}, ScenarioError, "torque_limits must be 5"),
+        ({"weights.eps": 0.0, "weights.lam": 0.0}, ScenarioError, "both 0"),
+        ({"ga.crossover_probability": 1.5}, ScenarioError, "ga.crossover_probability"),
+        ({"start.elbow": "sideways"}, ScenarioError, "start.elbow"),
+        ({"output_dt": 9.0}, ScenarioError, "longer than the duration"),
+        ({"handover_delay": 0.1, "start_lead": 0.2}, ScenarioError, "must exceed start_lead"),
+        ({"frame_id": ""}, ScenarioError, "frame_id"),
+        ({"static_obstacles": "[[[0, 0], [1, 1]]]"}, PolygonError, r"static_obstacles\[0\]"),
+        ({"acceleration_bounds.heading": [1.0, 1.0]}, ScenarioError, "lower < upper"),
+    ],
+)
+def test_invalid_values_raise_the_cores_errors(changes, error, expected):
+    with pytest.raises(error, match=expected):
+        planner_settings(defaults(planner_specs()) | changes)
+
+
+def test_static_obstacles_parameter_is_parsed():
+    text = "[[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]"
+    settings = planner_settings(defaults(planner_specs()) | {"static_obstacles": text})
+    assert len(settings.static_obstacles) == 1 and settings.static_obstacles[0].shape == (4, 2)
+
+
+def test_fake_robot_starts_where_the_paper_scenarios_start(config_dir):
+    values = defaults(fake_robot_specs()) | file_values(
+        config_dir / "fake_robot.yaml", "mobman_fake_robot"
+    )
+    settings = fake_robot_settings(values)
+    q = settings.initial_q
+    np.testing.assert_allclose(q[:3], [3.163, -0.581, 2.6779])
+    np.testing.assert_allclose(q[4:], [0.8632, -1.7264], atol=1e-4)
+    np.testing.assert_allclose(forward_kinematics(settings.robot, q), [2.0, 0.0, 1.0], atol=1e-12)
+    assert settings.rate == 50.0 and not math.isnan(settings.start_tolerance)
+    with pytest.raises(UnreachableError, match="out of the arm's reach"):
+        fake_robot_settings(values | {"initial.ee": [9.0, 9.0, 1.0]})

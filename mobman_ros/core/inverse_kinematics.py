@@ -99,7 +99,7 @@ def elbow_from_height(
     forearm = np.arcsin(clipped) if branch > 0 else np.pi - np.arcsin(clipped)
     forearm_d = sine_d / safe_cosine
     forearm_dd = (sine_dd + clipped * forearm_d**2) / safe_cosine
-    return (forearm - th5, forearm_d - th5_d, forearm_dd - th5_dd), valid
+    return (_wrap(forearm - th5), forearm_d - th5_d, forearm_dd - th5_dd), valid
 
 
 def reach_profile(robot: RobotParams, shoulder: Profile, elbow: Profile) -> Profile:

@@ -191,6 +191,7 @@ class Scenario:
 
 
 _TOP_KEYS = {
+    "start_ee_velocity",
     "name",
     "description",
     "path",
@@ -244,17 +245,17 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         "eps": _number("weights.eps", weights.get("eps", 1.0)),
         "lam": _number("weights.lam", weights.get("lam", 1.0)),
         "obstacles": tuple(
-            _array(f"obstacles[{i}]", p) for i, p in enumerate(data.get("obstacles") or [])
+            _array(f"obstacles[{i}]", p) for i, p in enumerate(_list(data, "obstacles"))
         ),
-        "robot": RobotParams.from_dict(data.get("robot")),
-        "ga": GeneticSettings.from_dict(data.get("ga") or {}),
+        "robot": RobotParams.from_dict(_section(data, "robot")),
+        "ga": GeneticSettings.from_dict(_section(data, "ga")),
         "repair": RepairSettings(**{k: _repair_value(k, v) for k, v in repair.items()}),
     }
     for key in ("heading", "shoulder"):
         if key in bounds:
-            kwargs[f"{key}_acceleration"] = tuple(_array(f"acceleration_bounds.{key}", bounds[key]))
+            kwargs[f"{key}_acceleration"] = _vector(f"acceleration_bounds.{key}", bounds[key], 2)
     if "start_ee_velocity" in data:
-        kwargs["start_ee_velocity"] = tuple(_array("start_ee_velocity", data["start_ee_velocity"]))
+        kwargs["start_ee_velocity"] = _vector("start_ee_velocity", data["start_ee_velocity"], 3)
     for key in ("via_points",):
         if key in data:
             value = data[key]
@@ -296,6 +297,20 @@ def _only(mapping: Mapping[str, Any], allowed: set[str], where: str) -> None:
         raise ScenarioError(
             f"unknown key(s) {unknown} in {where}; expected some of {sorted(allowed)}"
         )
+
+
+def _list(data: Mapping[str, Any], key: str) -> list[Any]:
+    value = data.get(key) or []
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(f"{key} must be a list, got {value!r}")
+    return list(value)
+
+
+def _vector(name: str, value: Any, size: int) -> tuple[float, ...]:
+    array = _array(name, value)
+    if array.shape != (size,):
+        raise ScenarioError(f"{name} must be a list of {size} numbers, got {value!r}")
+    return tuple(float(v) for v in array)
 
 
 def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:

@@ -183,12 +183,17 @@ def correction_basis(knots: np.ndarray, t: np.ndarray) -> Profile:
 
 
 def rest_to_rest(duration: float, t: np.ndarray) -> Profile:
-    """Cubic time law ``sigma(t) = 3 tau^2 - 2 tau^3``, ``tau = t / duration`` (0 to 1 at rest)."""
-    tau = np.clip(np.asarray(t, float) / duration, 0.0, 1.0)
+    """Cubic time law ``sigma(t) = 3 tau^2 - 2 tau^3``, ``tau = t / duration`` (0 to 1 at rest).
+
+    Outside [0, duration] it holds its end value at rest (zero rate and acceleration).
+    """
+    raw = np.asarray(t, float) / duration
+    tau = np.clip(raw, 0.0, 1.0)
+    inside = (raw >= 0.0) & (raw <= 1.0)
     return (
         3 * tau**2 - 2 * tau**3,
         (6 * tau - 6 * tau**2) / duration,
-        (6 - 12 * tau) / duration**2,
+        np.where(inside, (6 - 12 * tau) / duration**2, 0.0),
     )
 
 

@@ -178,17 +178,10 @@ def test_elbow_from_height_agrees_with_the_start_ik():
             ROBOT, (row[4:5], zero, zero), (np.array([height]), zero, zero), elbow_branch(row)
         )
         assert valid[0]
-        # the same angle modulo 2 pi (the value itself: see the xfail test below)
+        # the same angle modulo 2 pi (the value itself: see the test below)
         assert wrap(elbow[0][0] - row[5]) == pytest.approx(0.0, abs=1e-9)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="inverse_kinematics.elbow_from_height (and PlanningProblem._via_point likewise): "
-    "on branch -1 the forearm angle is pi - asin(sine), in (pi/2, 3pi/2), never wrapped; a "
-    "forearm pointing back and down (theta5 + theta6 < -pi/2) gets theta6 + 2 pi, outside "
-    "the elbow bounds although the same pose at theta6 is inside them",
-)
 def test_elbow_from_height_back_pointing_forearm_keeps_the_start_elbow():
     # q0 = [0, 0, 0, 0, 0, -2.5]: forearm at -2.5 rad, back and down; start IK gives it back
     target = forward_kinematics(ROBOT, np.array([0, 0, 0, 0, 0, -2.5]))

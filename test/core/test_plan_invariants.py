@@ -361,12 +361,6 @@ def test_plan_file_round_trip(saved):
     assert plan_violations(loaded, RobotParams.from_dict(loaded.robot)) == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="scenario.py: Scenario.to_dict (line 177) writes 'start_ee_velocity' but "
-    "scenario_from_dict refuses it (_TOP_KEYS, line 193, lacks it), so the plan file's "
-    "'scenario' cannot be read back to reproduce the plan",
-)
 def test_plan_file_alone_reproduces_the_plan(saved):
     plan, path = saved
     loaded = Plan.load(path)

@@ -201,13 +201,6 @@ def test_every_refusal_is_a_planning_input_error():
         pytest.param(changed(acceleration_bounds__heading=5), "heading", id="scalar-bound"),
     ],
 )
-@pytest.mark.xfail(
-    strict=True,
-    reason="scenario.scenario_from_dict: obstacles/robot/ga given as a number hit "
-    "enumerate()/dict() (lines 247-250: TypeError 'int' object is not iterable); "
-    "acceleration_bounds.heading [1.0] fails the unpacking at line 135 (plain ValueError), "
-    "a scalar bound fails tuple() at line 255 (TypeError); none is a ScenarioError",
-)
 def test_sections_of_the_wrong_type_are_refused_naming_the_key(tmp_path, data, key):
     with pytest.raises(ScenarioError, match=key):
         load_scenario(write(tmp_path, data))
@@ -250,12 +243,6 @@ def test_to_dict_keeps_every_setting():
     assert d["ga"]["population_size"] == 50
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="scenario.py: to_dict (line 177) writes 'start_ee_velocity', which "
-    "scenario_from_dict refuses as an unknown key (_TOP_KEYS, line 193, lacks it; the "
-    "branch at line 256 that would read it is unreachable)",
-)
 @pytest.mark.parametrize("name", PAPER)
 def test_to_dict_round_trips_through_scenario_from_dict(name):
     s = load_scenario(f"{SCENARIOS}/paper_{name}.yaml")

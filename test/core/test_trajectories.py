@@ -320,12 +320,6 @@ def test_rest_to_rest_is_the_cubic_time_law():
     assert_rates(lambda s: rest_to_rest(4.0, s), np.linspace(0.01, 3.99, 50))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="trajectories.rest_to_rest: t is clamped to [0, T] for sigma and sigma_d but the "
-    "acceleration (6 - 12 tau)/T^2 is returned at the clamped tau, so past T the position is "
-    "held (1) with zero rate but a -6/T^2 acceleration (+6/T^2 before 0)",
-)
 def test_rest_to_rest_outside_the_duration_is_a_held_position():
     _, sigma_d, sigma_dd = rest_to_rest(4.0, np.array([-1.0, 5.0]))
     np.testing.assert_array_equal(sigma_d, 0.0)

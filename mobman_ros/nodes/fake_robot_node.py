@@ -31,6 +31,7 @@ from visualization_msgs.msg import MarkerArray
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.execution import Event, ExecutablePlan, PathReference, PlanFollower
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
 
@@ -65,16 +66,28 @@ class FakeRobotNode(Node):
         self._ee_pub = self.create_publisher(PoseStamped, "ee_pose", STATE_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
-        self.create_subscription(JointTrajectory, "arm_trajectory", self._on_arm, LATCHED_IN)
-        self.create_subscription(JointTrajectory, "wheel_trajectory", self._on_wheels, LATCHED_IN)
         self.create_subscription(
-            MultiDOFJointTrajectory, "base_trajectory", self._on_base, LATCHED_IN
+            JointTrajectory, "arm_trajectory", guarded(self._on_arm, self.get_logger()), LATCHED_IN
         )
-        self.create_subscription(Path, "planned_path", self._on_path, LATCHED_IN)
+        self.create_subscription(
+            JointTrajectory,
+            "wheel_trajectory",
+            guarded(self._on_wheels, self.get_logger()),
+            LATCHED_IN,
+        )
+        self.create_subscription(
+            MultiDOFJointTrajectory,
+            "base_trajectory",
+            guarded(self._on_base, self.get_logger()),
+            LATCHED_IN,
+        )
+        self.create_subscription(
+            Path, "planned_path", guarded(self._on_path, self.get_logger()), LATCHED_IN
+        )
         self._marker_every = max(1, round(s.rate / s.marker_rate))
         self._status_every = max(1, round(s.rate * STATUS_PERIOD_S))
         self._ticks = 0
-        self.create_timer(1.0 / s.rate, self._tick)
+        self.create_timer(1.0 / s.rate, guarded(self._tick, self.get_logger()))
         q = s.initial_q
         self.get_logger().info(
             f"ready at x={q[0]:.3f} y={q[1]:.3f} heading={q[2]:.4f}, arm "
@@ -189,16 +202,22 @@ class FakeRobotNode(Node):
 
     def _emit(self, event: Event) -> None:
         values = {"state": event.state, **event.values}
-        status = cv.diagnostic_status(STATUS_NAME, event.level, event.message, values, NODE_NAME)
-        self._diag_pub.publish(cv.diagnostic_array(self._now_ns(), [status]))
+        publish_status(
+            self._diag_pub,
+            self._now_ns(),
+            STATUS_NAME,
+            event.level,
+            event.message,
+            values,
+            NODE_NAME,
+        )
         if event.state != "idle" and not (event.state == "executing" and "elapsed_s" in values):
-            log = {"OK": self.get_logger().info, "WARN": self.get_logger().warn}.get(
-                event.level, self.get_logger().error
-            )
             figures = ", ".join(
                 f"{k} {v:.4g}" for k, v in event.values.items() if isinstance(v, float)
             )
-            log(event.message + (f" ({figures})" if figures else ""))
+            log_line(
+                self.get_logger(), event.level, event.message + (f" ({figures})" if figures else "")
+            )
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds

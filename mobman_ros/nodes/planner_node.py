@@ -53,6 +53,7 @@ from mobman_ros.core.planner import PlanResult, plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.obstacle_store import ObstacleStore
 from mobman_ros.nodes.parameters import (
     PlannerSettings,
@@ -129,6 +130,7 @@ class PlannerNode(Node):
         self._joints: tuple[JointState, int] | None = None
         self._timeline = PlanTimeline()
         self._marker_ids: set[tuple[str, int]] = set()
+        self._refused: tuple[str, int] = ("", 0)  # last refused obstacle message, time
 
         group = ReentrantCallbackGroup()
         self._arm_pub = self.create_publisher(JointTrajectory, "arm_trajectory", LATCHED)
@@ -137,25 +139,35 @@ class PlannerNode(Node):
         self._path_pub = self.create_publisher(Path, "planned_path", LATCHED)
         self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", VOLATILE)
-        self.create_subscription(Path, "ee_path", self._on_path, VOLATILE, callback_group=group)
+        self.create_subscription(
+            Path, "ee_path", self._guard(self._on_path), VOLATILE, callback_group=group
+        )
         # Latched and volatile obstacle publishers are both heard; an unchanged polygon is
         # ignored, so hearing one twice replans once.
         for qos in (LATCHED, VOLATILE):
             self.create_subscription(
-                PolygonInstanceStamped, "obstacles", self._on_obstacle, qos, callback_group=group
+                PolygonInstanceStamped,
+                "obstacles",
+                self._guard(self._on_obstacle),
+                qos,
+                callback_group=group,
             )
         self.create_subscription(
-            Odometry, "odom", self._on_odom, qos_profile_sensor_data, callback_group=group
+            Odometry,
+            "odom",
+            self._guard(self._on_odom),
+            qos_profile_sensor_data,
+            callback_group=group,
         )
         self.create_subscription(
             JointState,
             "joint_states",
-            self._on_joints,
+            self._guard(self._on_joints),
             qos_profile_sensor_data,
             callback_group=group,
         )
-        self.create_service(Trigger, "~/replan", self._on_replan, callback_group=group)
-        self.create_service(Trigger, "~/cancel", self._on_cancel, callback_group=group)
+        self.create_service(Trigger, "~/replan", self._guard(self._on_replan), callback_group=group)
+        self.create_service(Trigger, "~/cancel", self._guard(self._on_cancel), callback_group=group)
         self._worker = LatestRequestWorker(self._plan_request, self._on_worker_error)
         if self._settings.static_obstacles:
             self._publish_markers(self._timeline.last)
@@ -200,6 +212,12 @@ class PlannerNode(Node):
         try:
             obstacle_id, polygon = cv.polygon_points(msg, self._settings.frame_id)
         except PlanningInputError as exc:
+            key = (str(msg), self._now_ns())
+            with self._lock:  # the same message heard by both subscriptions: report once
+                repeated = self._refused[0] == key[0] and key[1] - self._refused[1] < NS // 2
+                self._refused = key
+            if repeated:
+                return
             self._report(
                 STATUS_INPUTS,
                 "ERROR",
@@ -220,7 +238,7 @@ class PlannerNode(Node):
         self._report(STATUS_INPUTS, "OK", f"{what}; {count} obstacle(s)", {"obstacles": count})
         self._publish_markers(self._timeline.last)
         if replan and path is not None:
-            self._submit("obstacles", path)
+            self._submit("obstacles", None)
 
     def _on_odom(self, msg: Odometry) -> None:
         with self._lock:
@@ -237,7 +255,7 @@ class PlannerNode(Node):
             response.success = False
             response.message = "nothing to replan: no valid path has arrived on ee_path yet"
             return response
-        request = self._submit("replan", path)
+        request = self._submit("replan", None)
         response.success = True
         response.message = f"request {request.id} queued: replan of the last path"
         return response
@@ -250,7 +268,9 @@ class PlannerNode(Node):
         )
         return response
 
-    def _submit(self, source: str, path: PathRequest) -> Request:
+    def _submit(self, source: str, path: PathRequest | None) -> Request:
+        """Queue a request for ``path``; None means the last path when planning starts, so
+        a replan never plans a path older than one that arrived meanwhile."""
         request, dropped = self._worker.submit(source, path)
         if dropped is not None:
             self._report(
@@ -267,10 +287,11 @@ class PlannerNode(Node):
         with self._lock:
             settings = self._settings
             obstacles = self._obstacles.polygons()
+            path = request.payload or self._last_path
         attempts = settings.handover_retries + 1
         for attempt in range(attempts):
             try:
-                start = self._choose_start(request.payload, settings, obstacles)
+                start = self._choose_start(path, settings, obstacles)
                 problem = ProgressProblem(start.scenario)
             except PlanningInputError as exc:
                 self._fail(request, str(exc))
@@ -466,16 +487,16 @@ class PlannerNode(Node):
             self._marker_pub.publish(MarkerArray(markers=stale + markers))
 
     def _report(self, name: str, level: str, message: str, values: dict) -> None:
-        status = cv.diagnostic_status(name, level, message, values, hardware_id=NODE_NAME)
-        self._diag_pub.publish(cv.diagnostic_array(self._now_ns(), [status]))
-        log = {"OK": self.get_logger().info, "WARN": self.get_logger().warn}.get(
-            level, self.get_logger().error
-        )
-        if level != "OK" or name != STATUS_PLANNING or "generation" not in message:
-            log(message)
+        publish_status(self._diag_pub, self._now_ns(), name, level, message, values, NODE_NAME)
+        if level == "OK" and name == STATUS_PLANNING and ": generation" in message:
+            return  # progress goes to /diagnostics only
+        log_line(self.get_logger(), level, message)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
+
+    def _guard(self, callback):
+        return guarded(callback, self.get_logger())
 
     def destroy_node(self) -> None:
         self._worker.stop()

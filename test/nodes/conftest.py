@@ -1,0 +1,192 @@
+"""Fixtures for the node integration tests: node processes and a probe in their domain.
+
+`launch` (session) starts nodes as their own processes (`python -m mobman_ros.nodes.X
+--ros-args ...`) in a fresh ROS domain with a :class:`Graph` probe; the test modules wrap it
+in module-scoped fixtures so a few processes serve several tests.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Path as PathMsg
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.parameter import Parameter as RclpyParameter
+from rclpy.parameter import parameter_value_to_python
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+
+from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.probe import LATCHED_IN, GraphProbe
+
+DISCOVERY_S = 10.0  # generous: wait_for_service had outliers of 3.3 s (shared notes §1)
+PLAN_TOPICS = {
+    "arm_trajectory": JointTrajectory,
+    "wheel_trajectory": JointTrajectory,
+    "base_trajectory": MultiDOFJointTrajectory,
+    "planned_path": PathMsg,
+}
+
+
+class NodeProcess:
+    """One node started as `python -m module --ros-args ...`, output in a log file."""
+
+    def __init__(self, module: str, ros_args: list[str], env: dict[str, str], cwd: Path) -> None:
+        self.name = module.rsplit(".", 1)[-1]
+        self.log = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed in stop()
+            prefix=f"{self.name}_", suffix=".log", delete=False
+        )
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", module, "--ros-args", *ros_args],
+            env=env,
+            cwd=cwd,
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+        )
+
+    def output(self) -> str:
+        self.log.flush()
+        return Path(self.log.name).read_text(errors="replace")
+
+    def stop(self) -> int | None:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(5)
+        self.log.close()
+        return self.process.returncode
+
+
+class Graph:
+    """A probe subscribed to every output, with the helpers the tests share."""
+
+    def __init__(self, domain_id: int, processes: list[NodeProcess]) -> None:
+        self.processes = processes
+        self.probe = GraphProbe(domain_id)
+        for topic, msg_type in PLAN_TOPICS.items():
+            self.probe.subscribe(topic, msg_type, LATCHED_IN)
+        self.probe.subscribe("/diagnostics", DiagnosticArray)
+
+    # diagnostics ------------------------------------------------------------------------
+    def statuses(self, since: int = 0) -> list:
+        """Every DiagnosticStatus received, in order (from index ``since``)."""
+        return [s for d in self.probe.messages("/diagnostics") for s in d.status][since:]
+
+    def mark(self) -> int:
+        return len(self.statuses())
+
+    def wait_status(self, predicate: Callable, since: int = 0, timeout: float = 20.0):
+        """The first status from ``since`` on that satisfies ``predicate`` (or fail)."""
+        found = self.probe.wait_for(
+            lambda: next((s for s in self.statuses(since) if predicate(s)), None), timeout
+        )
+        if found is None:
+            self.fail_with_logs(f"no matching diagnostic in {timeout} s")
+        return found
+
+    def fail_with_logs(self, message: str) -> None:
+        recent = [f"{s.level!r} {s.name}: {s.message}" for s in self.statuses()[-15:]]
+        logs = "\n".join(f"--- {p.name}\n{p.output()[-3000:]}" for p in self.processes)
+        pytest.fail(f"{message}\nlast diagnostics:\n" + "\n".join(recent) + f"\n{logs}")
+
+    # plans --------------------------------------------------------------------------------
+    def plans(self) -> dict[int, dict[str, object]]:
+        """Received plan parts by stamp: ``{stamp_ns: {topic: msg}}``."""
+        out: dict[int, dict[str, object]] = {}
+        for topic in PLAN_TOPICS:
+            for msg in self.probe.messages(topic):
+                out.setdefault(cv.time_ns(msg.header.stamp), {})[topic] = msg
+        return out
+
+    def wait_plan(self, stamp_text: str, timeout: float = 10.0) -> dict[str, object]:
+        """All four parts of the plan named ``stamp_text``."""
+
+        def complete():
+            for stamp, parts in self.plans().items():
+                if cv.stamp_text(stamp) == stamp_text and len(parts) == len(PLAN_TOPICS):
+                    return parts
+            return None
+
+        parts = self.probe.wait_for(complete, timeout)
+        if parts is None:
+            self.fail_with_logs(f"plan {stamp_text} did not arrive complete")
+        return parts
+
+    # services and parameters --------------------------------------------------------------
+    def trigger(self, name: str) -> Trigger.Response:
+        response = self.probe.call(Trigger, name, Trigger.Request(), timeout=DISCOVERY_S)
+        assert response is not None, f"{name} did not answer"
+        return response
+
+    def get_parameters(self, node: str, names: list[str]) -> dict:
+        request = GetParameters.Request(names=names)
+        response = self.probe.call(GetParameters, f"/{node}/get_parameters", request, DISCOVERY_S)
+        assert response is not None
+        return {
+            n: parameter_value_to_python(v) for n, v in zip(names, response.values, strict=True)
+        }
+
+    def set_parameters(self, node: str, values: dict | list[Parameter]) -> list:
+        """SetParameters (one by one, as `ros2 param set`) of ``{name: value}`` or Parameter
+        messages; returns the SetParametersResults."""
+        parameters = (
+            [RclpyParameter(n, value=v).to_parameter_msg() for n, v in values.items()]
+            if isinstance(values, dict)
+            else values
+        )
+        request = SetParameters.Request(parameters=parameters)
+        response = self.probe.call(SetParameters, f"/{node}/set_parameters", request, DISCOVERY_S)
+        assert response is not None
+        return list(response.results)
+
+    def close(self) -> None:
+        if self.processes is None:
+            return
+        self.probe.close()
+        for process in self.processes:
+            process.stop()
+        self.processes = None
+
+
+def raw_parameter(name: str, value: float) -> Parameter:
+    """A Parameter message with a DOUBLE value (to set a mistyped value)."""
+    return Parameter(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    )
+
+
+@pytest.fixture(scope="session")
+def launch(make_ros_env, repo_root):
+    """Factory: ``launch([(module, ros_args), ...]) -> Graph`` in a fresh domain; every
+    graph made is closed at the end of the session (modules close theirs earlier)."""
+    graphs: list[Graph] = []
+
+    def start(nodes: list[tuple[str, list[str]]]) -> Graph:
+        env = make_ros_env()
+        env["OPENBLAS_NUM_THREADS"] = "1"
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(repo_root), env.get("PYTHONPATH")]))
+        processes = [NodeProcess(m, args, env, repo_root) for m, args in nodes]
+        graph = Graph(int(env["ROS_DOMAIN_ID"]), processes)
+        graphs.append(graph)
+        time.sleep(0.1)
+        for process in processes:
+            if process.process.poll() is not None:
+                graph.fail_with_logs(f"{process.name} exited at start")
+        return graph
+
+    yield start
+    for graph in graphs:
+        graph.close()

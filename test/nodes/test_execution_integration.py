@@ -1,0 +1,186 @@
+"""planner_node and fake_robot_node as two processes: plan from the robot, execute, hand over.
+
+The planner plans from the state the fake robot reports; the fake robot executes the plans
+on their stamps. The second test sends a path while the robot executes the first one's
+successor and checks the handover: the new plan starts at the state the running plan has at
+the new stamp (positions and velocities), and joint_states/odom show no jump.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
+from sensor_msgs.msg import JointState
+
+from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.core.planner import plan_scenario
+from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
+from mobman_ros.core.scenario import load_scenario
+from mobman_ros.core.trajectories import interpolate_quintic
+from mobman_ros.nodes import conversions as cv
+
+pytestmark = pytest.mark.integration
+
+PLANNER, ROBOT = "mobman_planner", "mobman_fake_robot"
+PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
+NS = 1_000_000_000
+
+
+@pytest.fixture(scope="module")
+def graph(launch, config_dir):
+    graph = launch(
+        [
+            ("mobman_ros.nodes.planner_node", ["--params-file", str(config_dir / "planner.yaml")]),
+            (
+                "mobman_ros.nodes.fake_robot_node",
+                ["--params-file", str(config_dir / "fake_robot.yaml")],
+            ),
+        ]
+    )
+    graph.probe.subscribe("joint_states", JointState)
+    graph.probe.subscribe("odom", Odometry)
+    graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
+    if not graph.probe.wait_for(lambda: graph.probe.received("odom"), 10.0):
+        graph.fail_with_logs("no odom from the fake robot")
+    graph.trigger(f"/{PLANNER}/replan")  # the planner answers: it is up
+    time.sleep(0.2)  # and has heard odom and joint_states
+    yield graph
+    graph.close()
+
+
+def plan_now(graph, points) -> tuple[dict, dict]:
+    """Publish a path; the planner's outcome values and the plan's four parts."""
+    mark = graph.mark()
+    graph.path_pub.publish(cv.path_msg(np.asarray(points, float), "map"))
+    status = graph.wait_status(
+        lambda s: (
+            s.name.startswith(PLANNER)
+            and "published" in s.message
+            or s.level == DiagnosticStatus.ERROR
+        ),
+        mark,
+    )
+    assert status.level == DiagnosticStatus.OK, status.message
+    values = cv.status_values(status)
+    return values, graph.wait_plan(values["plan"])
+
+
+def robot_event(graph, state, plan, since=0, timeout=20.0):
+    def match(s):
+        values = cv.status_values(s)
+        return s.name.startswith(ROBOT) and values.get("state") == state and plan in s.message
+
+    return graph.wait_status(match, since, timeout)
+
+
+def motion(parts) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """t (S,) and q, qd, qdd (S, 6) of a received plan."""
+    arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
+    q, qd, qdd = cv.whole_body_motion(cv.base_trajectory_arrays(parts["base_trajectory"]), arm)
+    return arm.t, q, qd, qdd
+
+
+def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir):
+    values, parts = plan_now(graph, PAPER_LINE)
+    assert values["start"] == "robot state"
+    assert len({cv.time_ns(m.header.stamp) for m in parts.values()}) == 1
+    expected = plan_scenario(load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")).plan
+    t, q, qd, _ = motion(parts)
+    # the robot's reported state is the paper start up to float rounding in the messages
+    np.testing.assert_allclose(t, expected.t, atol=1e-9)
+    np.testing.assert_allclose(q, expected.q, atol=1e-6)
+    np.testing.assert_allclose(qd, expected.qd, atol=1e-6)
+    wheels = cv.joint_trajectory_arrays(parts["wheel_trajectory"], WHEEL_JOINT_NAMES)
+    np.testing.assert_allclose(wheels.effort, expected.tau[:, :2], atol=1e-4)
+    assert float(values["total_torque"]) == pytest.approx(expected.metrics["total_torque"], 1e-6)
+
+    done = cv.status_values(robot_event(graph, "done", values["plan"]))
+    assert float(done["ee_error_max_m"]) < 0.01
+    assert float(done["slip_max_m_s"]) < 1e-3
+    assert int(done["tracking_samples"]) > 200  # about 50 Hz over 5 s
+
+
+def test_a_path_during_execution_hands_over_without_a_jump(graph):
+    first, first_parts = plan_now(graph, [[2.0, 0.0, 1.0]])  # back to the start
+    assert first["start"] == "robot state"
+    robot_event(graph, "executing", first["plan"])
+    first_stamp = cv.time_ns(first_parts["arm_trajectory"].header.stamp)
+    time.sleep(max(0.0, (first_stamp + int(1.5 * NS) - time.time_ns()) / NS))
+    second, second_parts = plan_now(graph, [[0.5, 0.5, 1.2]])
+    assert second["start"] == "handover"
+    second_stamp = cv.time_ns(second_parts["arm_trajectory"].header.stamp)
+    elapsed = (second_stamp - first_stamp) / NS
+    assert 1.5 < elapsed < 4.0
+
+    # the new plan starts at the running plan's state at its stamp, in motion
+    t, q, qd, qdd = motion(first_parts)
+    at_handover = [a[0] for a in interpolate_quintic(t, q, qd, qdd, np.array([elapsed]))]
+    _, q2, qd2, qdd2 = motion(second_parts)
+    np.testing.assert_allclose(q2[0], at_handover[0], atol=1e-6)
+    # velocities agree to the accuracy of interpolating the running plan between its samples
+    np.testing.assert_allclose(qd2[0], at_handover[1], atol=1e-3)
+    assert np.linalg.norm(qd2[0, :2]) > 0.1  # really in motion at the handover
+
+    preempted = robot_event(graph, "preempted", first["plan"])
+    assert second["plan"] in preempted.message
+    done = cv.status_values(robot_event(graph, "done", second["plan"]))
+    assert float(done["ee_error_max_m"]) < 0.01 and float(done["slip_max_m_s"]) < 1e-3
+    reached = forward_kinematics(RobotParams(), q2[-1])
+    np.testing.assert_allclose(reached, [0.5, 0.5, 1.2], atol=1e-6)
+
+    # executed motion: each report follows from the previous one's position and velocity
+    peak = np.max(np.abs(np.vstack((qdd, qdd2))), axis=0)
+    wheel_peak = np.max(
+        np.abs(
+            np.vstack(
+                [
+                    cv.joint_trajectory_arrays(
+                        p["wheel_trajectory"], WHEEL_JOINT_NAMES
+                    ).accelerations
+                    for p in (first_parts, second_parts)
+                ]
+            )
+        ),
+        axis=0,
+    )
+    window = (first_stamp, second_stamp + int(2.0 * NS))
+    joints = [m for m in graph.probe.messages("joint_states") if in_window(m, window)]
+    odom = [m for m in graph.probe.messages("odom") if in_window(m, window)]
+    assert len(joints) > 100 and len(odom) > 100
+    assert any(abs(cv.time_ns(m.header.stamp) - second_stamp) < NS // 20 for m in joints)
+    joint_peak = np.concatenate((peak[3:], wheel_peak))
+    check_continuity(
+        [(stamp_s(m), np.array(m.position), np.array(m.velocity)) for m in joints], joint_peak
+    )
+    check_continuity([(stamp_s(m), *odom_state(m)) for m in odom], peak[:3], angles=(2,))
+
+
+def check_continuity(samples, peak_acceleration, angles=()) -> None:
+    """|p_k - (p_k-1 + v_k-1 dt)| <= peak_acceleration dt^2 (+ 0.2 mm): a position jump of a
+    centimetre, or a velocity jump, breaks it. ``angles``: indices compared modulo 2 pi."""
+    for (t0, p0, v0), (t1, p1, _) in zip(samples, samples[1:], strict=False):
+        dt = t1 - t0
+        error = p1 - (p0 + v0 * dt)
+        error[list(angles)] = cv.wrap_angle(error[list(angles)])
+        error = np.abs(error)
+        bound = peak_acceleration * dt * dt + 2e-4
+        assert np.all(error <= bound), (t1, error, bound)
+
+
+def in_window(msg, window) -> bool:
+    return window[0] <= cv.time_ns(msg.header.stamp) <= window[1]
+
+
+def stamp_s(msg) -> float:
+    return cv.time_ns(msg.header.stamp) / NS
+
+
+def odom_state(msg) -> tuple[np.ndarray, np.ndarray]:
+    x, y, heading = cv.odometry_pose(msg)
+    v, w = msg.twist.twist.linear.x, msg.twist.twist.angular.z
+    return np.array([x, y, heading]), np.array([v * np.cos(heading), v * np.sin(heading), w])

@@ -1,0 +1,230 @@
+"""planner_node as its own process: parameters, bad inputs, obstacles, latest wins, cancel.
+
+One planner process (config/planner.yaml, no robot: plans start from the start.*
+parameters) serves the tests of this module in order; each test leaves the node as the
+next one expects (no path being planned, replan_on_obstacles true, the file's GA settings).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PolygonInstanceStamped
+from nav_msgs.msg import Path as PathMsg
+
+from mobman_ros.core.geometry import ObstacleSet
+from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.core.planner import plan_scenario
+from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
+from mobman_ros.core.scenario import load_scenario
+from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.probe import LATCHED
+
+pytestmark = pytest.mark.integration
+
+NODE = "mobman_planner"
+PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+@pytest.fixture(scope="module")
+def planner(launch, config_dir):
+    graph = launch(
+        [("mobman_ros.nodes.planner_node", ["--params-file", str(config_dir / "planner.yaml")])]
+    )
+    graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
+    graph.obstacle_pub = graph.probe.publisher("obstacles", PolygonInstanceStamped, LATCHED)
+    yield graph
+    graph.close()
+
+
+def publish_path(graph, points, frame="map") -> int:
+    mark = graph.mark()
+    graph.path_pub.publish(cv.path_msg(np.asarray(points, float), frame))
+    return mark
+
+
+def publish_obstacle(graph, points, obstacle_id) -> int:
+    mark = graph.mark()
+    graph.obstacle_pub.publish(cv.polygon_msg(np.asarray(points, float), obstacle_id, "map"))
+    return mark
+
+
+def outcome(graph, since, level=OK, text="published", timeout=20.0):
+    return graph.wait_status(
+        lambda s: s.name.startswith(NODE) and s.level == level and text in s.message,
+        since,
+        timeout,
+    )
+
+
+def start_in_collision(graph, polygon) -> int:
+    mark = publish_obstacle(graph, polygon, 7)
+    graph.wait_status(lambda s: "obstacle id 7 set" in s.message, mark)
+    return publish_path(graph, PAPER_LINE)
+
+
+def first_progress(graph, since):
+    return graph.wait_status(lambda s: ": generation" in s.message, since)
+
+
+def request_of(status) -> int:
+    return int(cv.status_values(status)["request"])
+
+
+def set_ok(graph, values) -> None:
+    results = graph.set_parameters(NODE, values)
+    assert all(r.successful for r in results), [r.reason for r in results]
+
+
+def flatten(mapping, prefix=""):
+    out = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def test_parameters_from_the_file_are_in_effect(planner, config_dir):
+    values = flatten(
+        yaml.safe_load((config_dir / "planner.yaml").read_text())[NODE]["ros__parameters"]
+    )
+    got = planner.get_parameters(NODE, list(values))
+    for name, value in values.items():
+        assert (list(got[name]) if isinstance(value, list) else got[name]) == value, name
+    response = planner.trigger(f"/{NODE}/replan")
+    assert not response.success and "no valid path" in response.message
+
+
+def test_invalid_parameter_sets_are_refused_with_a_reason(planner):
+    (result,) = planner.set_parameters(NODE, {"robot.wheel_radius": -0.05})
+    assert not result.successful
+    assert "robot.wheel_radius must be a finite number > 0" in result.reason
+    (result,) = planner.set_parameters(NODE, {"ga.crossover_probability": 1.5})
+    assert not result.successful and result.reason  # outside the declared range [0, 1]
+    eps, lam = planner.set_parameters(NODE, {"weights.eps": 0.0, "weights.lam": 0.0})
+    assert eps.successful and not lam.successful and "both 0" in lam.reason
+    (result,) = planner.set_parameters(NODE, {"handover_delay": 0.1})
+    assert not result.successful and "must exceed start_lead" in result.reason
+    (result,) = planner.set_parameters(NODE, {"static_obstacles": "[[[0, 0], [1, 1], [2, 2]]]"})
+    assert not result.successful and "static_obstacles[0]" in result.reason
+    set_ok(planner, {"weights.eps": 1.0})
+    got = planner.get_parameters(
+        NODE, ["robot.wheel_radius", "ga.crossover_probability", "weights.lam", "handover_delay"]
+    )
+    assert got == {
+        "robot.wheel_radius": 0.05,
+        "ga.crossover_probability": 0.8,
+        "weights.lam": 1.0,
+        "handover_delay": 1.0,
+    }
+
+
+def test_each_bad_input_is_an_error_diagnostic_and_replan_still_answers(planner):
+    bow_tie = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]
+    around_start = [[2.8, -0.9], [3.5, -0.9], [3.5, -0.2], [2.8, -0.2]]
+    nan_line = PAPER_LINE.copy()
+    nan_line[1, 2] = math.nan
+    cases = [
+        (lambda: publish_path(planner, np.zeros((0, 3))), "ee_path has no poses"),
+        (lambda: publish_path(planner, nan_line), "pose 1 has a non-finite position"),
+        (lambda: publish_path(planner, PAPER_LINE, frame="odom"), "in frame 'odom'"),
+        (lambda: publish_obstacle(planner, bow_tie, 3), "obstacle polygon id 3"),
+        (lambda: publish_path(planner, [[10.0, 10.0, 1.0], [11.0, 10.0, 1.0]]), "out of the arm"),
+        # an obstacle on the start pose, then the paper path: it starts in collision
+        (lambda: start_in_collision(planner, around_start), "puts the platform footprint on"),
+    ]
+    for publish, expected in cases:
+        mark = publish()
+        status = planner.wait_status(
+            lambda s, e=expected: s.level == ERROR and e in s.message, mark
+        )
+        assert status.name.startswith(NODE)
+        response = planner.trigger(f"/{NODE}/replan")
+        assert response.message.startswith("request ") or "no valid path" in response.message
+    assert not planner.plans()  # nothing was published
+    assert planner.processes[0].process.poll() is None
+
+
+def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
+    set_ok(planner, {"replan_on_obstacles": False})
+    mark = publish_obstacle(planner, [], 7)  # fewer than 3 points: removes id 7
+    planner.wait_status(lambda s: "obstacle id 7 removed; 0 obstacle(s)" in s.message, mark)
+    scenario = load_scenario(config_dir / "scenarios" / "paper_obstacle.yaml")
+    polygon = scenario.obstacles[0].astype(np.float32).astype(float)  # Point32 is float32
+    mark = publish_obstacle(planner, polygon, 8)
+    planner.wait_status(lambda s: "obstacle id 8 set; 1 obstacle(s)" in s.message, mark)
+    set_ok(planner, {"replan_on_obstacles": True})
+
+    mark = publish_path(planner, PAPER_LINE)
+    status = outcome(planner, mark)
+    values = cv.status_values(status)
+    assert values["start"] == "start parameters" and values["obstacles"] == "1"
+    parts = planner.wait_plan(values["plan"])
+    stamps = {cv.time_ns(m.header.stamp) for m in parts.values()}
+    assert len(stamps) == 1  # all four parts share the plan's stamp
+
+    expected = plan_scenario(scenario.with_changes(obstacles=(polygon,))).plan
+    arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
+    wheels = cv.joint_trajectory_arrays(parts["wheel_trajectory"], WHEEL_JOINT_NAMES)
+    base = cv.base_trajectory_arrays(parts["base_trajectory"])
+    q, qd, _ = cv.whole_body_motion(base, arm)
+    np.testing.assert_allclose(arm.t, expected.t, atol=1e-9)
+    np.testing.assert_allclose(q, expected.q, atol=1e-9)
+    np.testing.assert_allclose(qd, expected.qd, atol=1e-9)
+    np.testing.assert_allclose(arm.effort, expected.tau[:, 2:], atol=1e-9)
+    np.testing.assert_allclose(wheels.effort, expected.tau[:, :2], atol=1e-9)
+    assert float(values["total_torque"]) == pytest.approx(expected.metrics["total_torque"], 1e-5)
+
+    robot = scenario.robot
+    obstacle = ObstacleSet([polygon])
+    hits = obstacle.collides(q[:, :2], q[:, 2], robot.platform_length, robot.platform_width)
+    assert not hits.any()
+    free = plan_scenario(load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")).plan
+    assert obstacle.collides(
+        free.q[:, :2], free.q[:, 2], robot.platform_length, robot.platform_width
+    ).any()  # without the obstacle the plan would drive through it
+
+
+def test_only_the_latest_request_is_ever_published(planner):
+    # a slow plan, with a handover far enough ahead that only supersession can stop it
+    set_ok(planner, {"ga.generations": 2000, "handover_delay": 30.0})
+    before = set(planner.plans())
+    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
+    first = request_of(first_progress(planner, mark))
+    set_ok(planner, {"ga.generations": 40, "handover_delay": 1.0})  # applies to the next plan
+    last_line = np.array([[2.0, 0.0, 1.0], [-1.5, 1.8, 1.8]])
+    publish_path(planner, last_line)
+    outcome(planner, mark, WARN, f"request {first} superseded by request {first + 1}")
+    status = outcome(planner, mark)
+    values = cv.status_values(status)
+    assert request_of(status) == first + 1 and values["generations"] == "40"
+    assert values["start"] == "handover"  # the obstacle test's plan is still executing
+    parts = planner.wait_plan(values["plan"])
+    time.sleep(0.5)  # a stale plan would arrive now
+    new = set(planner.plans()) - before
+    assert [cv.stamp_text(s) for s in new] == [values["plan"]]
+    arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
+    q, _, _ = cv.whole_body_motion(cv.base_trajectory_arrays(parts["base_trajectory"]), arm)
+    np.testing.assert_allclose(forward_kinematics(RobotParams(), q[-1]), last_line[-1], atol=1e-3)
+
+
+def test_cancel_stops_the_running_request(planner):
+    set_ok(planner, {"ga.generations": 2000, "handover_delay": 30.0})
+    before = set(planner.plans())
+    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
+    running = request_of(first_progress(planner, mark))
+    response = planner.trigger(f"/{NODE}/cancel")
+    assert response.success and response.message == f"cancelled request {running}"
+    outcome(planner, mark, WARN, f"request {running} cancelled by ~/cancel")
+    set_ok(planner, {"ga.generations": 40, "handover_delay": 1.0})
+    time.sleep(0.5)
+    assert set(planner.plans()) == before
+    assert planner.trigger(f"/{NODE}/cancel").message == "nothing to cancel"

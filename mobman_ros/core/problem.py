@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobman_ros.core import kernels
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import CollisionError
 from mobman_ros.core.geometry import ObstacleSet
@@ -145,6 +146,8 @@ class PlanningProblem:
     def evaluate(self, x: np.ndarray) -> ProblemEvaluation:
         """Cost (eq 21), feasibility and torque flags of a population x (P, 4)."""
         x = np.atleast_2d(np.asarray(x, dtype=float))
+        if kernels.ENABLED and _kernel_shaped(x):
+            return self._evaluate_compiled(x)
         heading, shoulder, platform, valid, repaired = self._via_rollout(x)
         motion = self._motion(x, self.via_times, self.via_ee, heading, shoulder, platform)
         valid &= np.all(motion.valid, axis=-1)
@@ -196,6 +199,20 @@ class PlanningProblem:
         )
 
     # -- internals -------------------------------------------------------------------
+    def _evaluate_compiled(self, x: np.ndarray) -> ProblemEvaluation:
+        """:meth:`evaluate` by :func:`kernels.evaluate_population` (same results to rounding)."""
+        cost, valid, torque_ok, total_torque, w_sum, repaired = kernels.evaluate_population(
+            _kernel_constants(self), np.ascontiguousarray(x)
+        )
+        return ProblemEvaluation(
+            cost=cost,
+            valid=valid,
+            torque_ok=torque_ok,
+            total_torque=total_torque,
+            manipulability_sum=w_sum,
+            repaired=repaired,
+        )
+
     def _encoded(
         self, x: np.ndarray, times: np.ndarray, heading_via: np.ndarray, shoulder_via: np.ndarray
     ) -> tuple[Profile, Profile]:
@@ -219,6 +236,8 @@ class PlanningProblem:
 
         Returns heading (P, N), shoulder (P, N), platform (P, N, 2), valid (P,), repaired (P,).
         """
+        if kernels.ENABLED and _kernel_shaped(x):
+            return kernels.via_rollout(_kernel_constants(self), np.ascontiguousarray(x))
         pop, n = x.shape[0], self.via_times.size
         coeffs = self.quintics(x)
         heading = evaluate_quintic(coeffs[0][:, None, :], self.via_times[None, :])[0]
@@ -356,6 +375,66 @@ class PlanningProblem:
         return WholeBodyMotion(times, q, qd, qdd, tau, ee_pos, valid)
 
 
+def _kernel_shaped(x: np.ndarray) -> bool:
+    """Whether x is a (P, 4) population the kernels take (others go the numpy way and fail
+    there as they always did)."""
+    return x.ndim == 2 and x.shape[1] == len(PARAMETER_NAMES)
+
+
+def _kernel_constants(problem: PlanningProblem) -> kernels.Constants:
+    """The problem's fixed data for the kernels, built on first use and kept on the problem."""
+    constants = problem.__dict__.get("_kernel_constants")
+    if constants is None:
+        r, s = problem.robot, problem.scenario
+        l5, l6 = r.upper_arm_length, r.forearm_length
+        ee_pos, ee_vel, ee_acc = (np.ascontiguousarray(a, dtype=float) for a in problem.via_ee)
+        constants = kernels.Constants(
+            l4=float(r.column_length),
+            l5=float(l5),
+            l6=float(l6),
+            platform_inertia=float(r.yaw_inertia),
+            base_mass=float(r.platform_mass + r.column_mass),
+            upper_arm_com=l5 / 2.0,
+            upper_arm_mass=float(r.upper_arm_mass),
+            upper_arm_inertia=r.upper_arm_mass * l5 * l5 / 12.0,
+            forearm_com=l6 / 2.0,
+            forearm_mass=float(r.forearm_mass),
+            forearm_inertia=r.forearm_mass * l6 * l6 / 12.0,
+            gravity=float(r.gravity),
+            wheel_radius=float(r.wheel_radius),
+            track=float(r.track),
+            bounds=np.ascontiguousarray(problem._arm_limits, dtype=float),
+            torque_limits=np.ascontiguousarray(problem._torque_limits, dtype=float),
+            via_times=np.ascontiguousarray(problem.via_times, dtype=float),
+            ee_pos=ee_pos,
+            ee_vel=ee_vel,
+            ee_acc=ee_acc,
+            start_xy=np.ascontiguousarray(problem.q0[:2], dtype=float),
+            branch=float(problem.branch),
+            heading_step=float(s.repair.heading_step),
+            shoulder_step=float(s.repair.shoulder_step),
+            max_multiple=int(s.repair.max_multiple),
+            attempts=int(s.repair.attempts),
+            half_length=0.5 * float(r.platform_length),
+            half_width=0.5 * float(r.platform_width),
+            margin=float(s.safety_margin),
+            eps=float(s.eps),
+            lam=float(s.lam),
+            max_manipulability=float(problem.max_manipulability),
+            obstacles=kernels.obstacle_edges(problem.obstacles.polygons),
+            duration=float(s.duration),
+            heading_start=float(problem.q0[2]),
+            heading_goal=float(problem.goal_heading),
+            heading_rate=float(s.start.heading_rate),
+            shoulder_start=float(problem.q0[4]),
+            shoulder_goal=float(problem.goal_shoulder),
+            shoulder_rate=float(s.start.shoulder_rate),
+            repair_seed=int(s.repair.seed),
+        )
+        problem.__dict__["_kernel_constants"] = constants
+    return constants
+
+
 def _at(profile: Profile, index: int) -> Profile:
     return tuple(a[index] for a in profile)  # type: ignore[return-value]
 
@@ -377,8 +456,8 @@ def _mix64(v: np.ndarray) -> np.ndarray:
 def _individual_keys(x: np.ndarray, seed: int) -> np.ndarray:
     """A 64-bit key per row of x, from the exact bits of its values and the repair seed."""
     bits = np.ascontiguousarray(x, dtype=np.float64).view(np.uint64)
-    key = np.full(x.shape[0], np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(1))
     with np.errstate(over="ignore"):
+        key = np.full(x.shape[0], np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(1))
         for d in range(bits.shape[1]):
             key = _mix64(key ^ bits[:, d])
     return key

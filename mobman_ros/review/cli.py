@@ -32,11 +32,12 @@ PROG = "mobman-review"
 PLAN_COLUMNS = (
     ("request", "request", "d", 1),
     ("source", "source", "s", 1),
-    ("plan", "plan", "s", 1),
-    ("stamp_s", "stamp_s", ".3f", 1),
+    ("start_s", "start_s", ".3f", 1),
     ("planning_s", "planning_s", ".3f", 1),
     ("generations", "generations", "d", 1),
     ("evaluations", "evaluations", "d", 1),
+    ("plan", "plan", "s", 1),
+    ("stamp_s", "stamp_s", ".3f", 1),
     ("torque", "torque", ".6g", 1),
     ("torque_samples", "torque_samples", ".6g", 1),
     ("manipulability", "manip", ".6g", 1),
@@ -61,6 +62,8 @@ EXECUTION_COLUMNS = (
     ("end", "end", "s", 1),
 )
 COLUMN_NOTES = (
+    "Times in s from the bag's first message. start_s: when planning began; plan: the "
+    "plan's stamp (sec.nanosec), which is when it starts (stamp_s). "
     "torque, manip, cost: the planner's figures over the via-points (eq 21; MODEL.md); "
     "torque_samples: integral(tau^T tau dt) over the published samples; manip_samples: "
     "sum of w at the via-points from the samples (needs the planner's via_points); w_mean: "

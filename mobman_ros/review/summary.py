@@ -188,18 +188,24 @@ class RecordedPlan:
     base: cv.BaseTrajectoryArrays | None = None
     path_t: np.ndarray | None = None
     path_pose: np.ndarray | None = None
+    reported_duration: float | None = None  # s, the planner's duration_s (for stubs)
 
     @property
     def name(self) -> str:
         return cv.stamp_text(self.stamp_ns)
 
     @property
+    def recorded(self) -> bool:
+        """Whether any trajectory part was recorded (else a stub known from diagnostics)."""
+        return any(p is not None for p in (self.arm, self.wheels, self.base, self.path_t))
+
+    @property
     def duration(self) -> float:
-        """Longest part, s."""
+        """Longest part, s; for a stub the planner's duration_s, else 0."""
         ends = [p.duration for p in (self.arm, self.wheels, self.base) if p is not None]
         if self.path_t is not None:
             ends.append(float(self.path_t[-1]))
-        return max(ends) if ends else 0.0
+        return max(ends) if ends else (self.reported_duration or 0.0)
 
     @property
     def end_ns(self) -> int:
@@ -644,6 +650,10 @@ def executions(plans: Sequence[RecordedPlan], events: Sequence[RobotEvent],
     out = []
     for k, plan in enumerate(kept):
         end, how, preempted = plan.end_ns, "done", False
+        if not plan.duration:  # a stub of unknown length: until the robot said so
+            ends = [e.time_ns for e in events if e.plan == plan.name
+                    and e.state in ("done", "preempted")]
+            end = ends[-1] if ends else bag_end_ns if bag_end_ns is not None else plan.stamp_ns
         if k + 1 < len(kept) and kept[k + 1].stamp_ns < plan.end_ns:
             end, how, preempted = kept[k + 1].stamp_ns, f"preempted by {kept[k + 1].name}", True
         if bag_end_ns is not None and end > bag_end_ns:
@@ -771,6 +781,26 @@ class Review:
         return next((p for p in self.plans if p.name == name), None)
 
 
+def with_stubs(plans: list[RecordedPlan], requests: Sequence[PlanRequest],
+               events: Sequence[RobotEvent]) -> list[RecordedPlan]:
+    """The recorded plans plus a stub (no parts) for each plan the diagnostics name but the
+    bag lacks the trajectories of, in publication order: executions still get a row."""
+    known = {p.name for p in plans}
+    stubs: dict[str, RecordedPlan] = {}
+    mentions = [(r.outcome_ns, r.plan_name, number(r.values, KEY_DURATION)) for r in requests
+                if r.plan_name and r.outcome_ns is not None]
+    mentions += [(e.time_ns, e.plan, None) for e in events
+                 if e.state in ("queued", "executing", "done", "preempted", "refused")]
+    for time_ns, name, duration in mentions:
+        stamp = plan_stamp(name or "")
+        if stamp is None or name in known:
+            continue
+        stub = stubs.setdefault(name, RecordedPlan(stamp, time_ns))
+        stub.published_ns = min(stub.published_ns, time_ns)
+        stub.reported_duration = stub.reported_duration or duration
+    return sorted(plans + list(stubs.values()), key=lambda p: (p.published_ns, p.stamp_ns))
+
+
 def review(contents: BagContents, robot: RobotParams | None = None) -> Review:
     """Assemble the review of a read bag."""
     robot = robot or RobotParams()
@@ -779,6 +809,8 @@ def review(contents: BagContents, robot: RobotParams | None = None) -> Review:
     plans = recorded_plans(contents, notes)
     all_statuses = statuses(contents)
     events = robot_events(all_statuses)
+    requests = plan_requests(all_statuses)
+    plans = with_stubs(plans, requests, events)
     executed = executed_motion(contents, robot, notes)
     bag_end = executed.last_ns()
     if bag_end is None and contents.message_count:
@@ -786,9 +818,9 @@ def review(contents: BagContents, robot: RobotParams | None = None) -> Review:
     runs = executions(plans, events, bag_end)
     for execution in runs:
         track(execution, executed, robot)
-    return Review(contents, robot, contents.start_ns or 0, plans, plan_requests(all_statuses),
-                  events, executed, runs, obstacle_polygons(contents, notes),
-                  requested_paths(contents), missing, notes)
+    return Review(contents, robot, contents.start_ns or 0, plans, requests, events, executed,
+                  runs, obstacle_polygons(contents, notes), requested_paths(contents), missing,
+                  notes)
 
 
 # -- rows --------------------------------------------------------------------------------------
@@ -832,7 +864,8 @@ def _plan_row(r: Review, plan: RecordedPlan | None, request: PlanRequest | None,
         if plan and via else None,
         "w_mean": plan.mean_manipulability(r.robot) if plan else None,
         "cost": number(values, KEY_COST),
-        "outcome": request.outcome if request else "recorded (no planner status)",
+        "outcome": request.outcome if request else "recorded (no planner status)"
+        if plan and plan.recorded else "named by the robot only",
     }
 
 
@@ -845,7 +878,7 @@ def execution_rows(r: Review) -> list[dict[str, Any]]:
         "duration_s": e.duration,
         "preempted": "yes" if e.preempted else "no",
         "end": e.end,
-        "samples": e.samples if e.ran else None,
+        "samples": e.samples if e.ee_max is not None else None,
         "ee_max_m": e.ee_max,
         "ee_rms_m": e.ee_rms,
         "diag_ee_max_m": number(e.diag, KEY_EE_MAX),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
+import json
 import math
 import re
 import shutil
@@ -314,6 +315,7 @@ def test_printed_plan_figures_equal_the_values_computed_from_the_plans(
         assert row["plan"] == cv.stamp_text(stamp) and row["outcome"] == "published"
         assert row["source"] == "ee_path"
         assert close(row["stamp_s"], (stamp - T0) / NS, rel=1e-9)
+        assert float(row["start_s"]) < float(row["stamp_s"])
         assert float(row["planning_s"]) == pytest.approx(wall, abs=5e-4)
         assert int(row["generations"]) == len(plan.history)
         assert int(row["evaluations"]) == plan.history[-1]["evaluations"]
@@ -394,7 +396,9 @@ def test_each_png_exists_with_its_pixel_size_and_is_not_blank(
         assert 0.01 < ink < 0.9, (name, ink)
         assert f"  {name}" in out
     assert "skipped" not in out
-    assert (out_dir / "summary.json").is_file()
+    summary = json.loads((out_dir / "summary.json").read_text())
+    assert [p["request"] for p in summary["plans"]] == [1, 2, 3]
+    assert summary["executions"][0]["ee_max_m"] == pytest.approx(0.012)
 
 
 def test_a_bag_missing_topics_still_reviews_and_names_each_missing_topic(
@@ -418,6 +422,38 @@ def test_a_bag_missing_topics_still_reviews_and_names_each_missing_topic(
     skipped = [line for line in out.splitlines() if line.startswith("skipped:")]
     assert any("convergence" in line and "/diagnostics is missing" in line for line in skipped)
     assert any("joints.png" in line and "/odom" in line for line in skipped)
+
+
+def test_without_trajectories_the_diagnostics_and_odometry_still_fill_the_tables(
+    run: Run, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    skip = ("/arm_trajectory", "/wheel_trajectory", "/base_trajectory", "/planned_path",
+            "/ee_pose")
+    bag = build_run_bag(run, tmp_path / "no_plans", skip=skip)
+    status, out, _ = review([str(bag)], capsys)
+    assert status == 0
+    missing = [line.split()[2].rstrip(":") for line in out.splitlines()
+               if line.startswith("missing topic")]
+    assert missing == ["/ee_pose", "/arm_trajectory", "/wheel_trajectory", "/base_trajectory",
+                       "/planned_path"]
+    row = by(table(out, "plans"), "request", "1")
+    assert close(row["torque"], run.plan_a.metrics["total_torque"])
+    assert row["torque_samples"] == "-" and row["w_mean"] == "-"
+    # The executions are known from the robot's statuses and timed by the plans' stamps.
+    runs = table(out, "executions")
+    row_a, row_b = by(runs, "plan", cv.stamp_text(STAMP_A)), by(runs, "plan",
+                                                                 cv.stamp_text(STAMP_B))
+    assert row_a["preempted"] == "yes" and close(row_a["duration_s"], HANDOVER_S, rel=1e-9)
+    assert close(row_b["duration_s"], run.plan_b.duration, rel=1e-9)  # planner's duration_s
+    assert row_a["ee_max_mm"] == "-"  # no plan to compare with
+    assert close(row_a["diag_ee_max_mm"], 1000 * DIAG_A["ee_error_max_m"])
+    assert close(row_a["slip_m_s"], INJECTED_SLIP)  # from odom alone
+    drawn = {p.name for p in (bag / "review").glob("*.png")}
+    assert {figures.SCENE_FILE, figures.JOINTS_FILE, figures.TORQUES_FILE,
+            figures.MANIPULABILITY_FILE, "convergence_request_1.png"} <= drawn
+    skipped = [line for line in out.splitlines() if line.startswith("skipped:")]
+    assert any(line.startswith(f"skipped: {figures.SCENE_FILE}: no planned paths")
+               for line in skipped)
 
 
 def test_an_empty_bag_reads_and_names_every_topic_missing(
@@ -511,6 +547,8 @@ def test_recorded_tracking_agrees_with_what_the_fake_robot_reports(
     assert status == 0
     runs = table(out, "executions")
     assert [r["end"] for r in runs] == [f"preempted by {cv.stamp_text(STAMP_B)}", "done"]
+    # The robot also tracks at the preemption instant, which it does not publish: the
+    # preempted plan's figures differ by that one sample (measured: 0.5 % max, 2 % RMS).
     for row in runs:
         assert float(row["diag_ee_max_mm"]) > 0
         assert float(row["ee_max_mm"]) == pytest.approx(float(row["diag_ee_max_mm"]), rel=0.05)

@@ -12,7 +12,9 @@ the nodes said in ``/diagnostics``:
   own figures are over the via-points (MODEL.md), so the two agree to sampling accuracy;
 - which plan runs when follows the stamps (msg_docs/trajectories.md): a plan runs from its
   stamp until its end or the stamp of the next plan; a plan published later drops the plans
-  stamped at or after it; a plan the robot refused never runs;
+  stamped at or after it; a plan the robot refused never runs. A plan the diagnostics name
+  whose trajectories are not in the bag is kept as a stub (its length from the planner's
+  ``duration_s`` or the robot's done/preempted status), so its execution still has a row;
 - an execution's end-effector tracking error compares the executed end-effector
   (``ee_pose``; else forward kinematics of ``odom`` + ``joint_states``) with forward
   kinematics of the plan's reference at the same time (the base trajectory, else the planned
@@ -558,8 +560,9 @@ class Executed:
 
 
 def executed_motion(contents: BagContents, robot: RobotParams, notes: list[str]) -> Executed:
+    """The recorded motion, each series in header-stamp order."""
     out = Executed()
-    odom = contents.find(TOPIC_ODOM)
+    odom = _by_stamp(contents.find(TOPIC_ODOM))
     if odom:
         out.odom_t = np.array([message_time_ns(m) for m in odom], dtype=np.int64)
         out.odom_pose = np.array([[m.msg.pose.pose.position.x, m.msg.pose.pose.position.y,
@@ -567,7 +570,7 @@ def executed_motion(contents: BagContents, robot: RobotParams, notes: list[str])
         out.odom_pose[:, 2] = np.unwrap(out.odom_pose[:, 2])
         out.odom_twist = np.array([[m.msg.twist.twist.linear.x, m.msg.twist.twist.linear.y,
                                     m.msg.twist.twist.angular.z] for m in odom])
-    joints = [m for m in contents.find(TOPIC_JOINT_STATES)
+    joints = [m for m in _by_stamp(contents.find(TOPIC_JOINT_STATES))
               if all(n in m.msg.name for n in ARM_JOINT_NAMES)]
     if joints:
         out.joints_t = np.array([message_time_ns(m) for m in joints], dtype=np.int64)
@@ -581,7 +584,7 @@ def executed_motion(contents: BagContents, robot: RobotParams, notes: list[str])
             out.effort = np.array([_named(m.msg, m.msg.effort, names) for m in joints])
     elif contents.find(TOPIC_JOINT_STATES):
         notes.append(f"{TOPIC_JOINT_STATES} has no {list(ARM_JOINT_NAMES)}: not used")
-    ee = contents.find(TOPIC_EE_POSE)
+    ee = _by_stamp(contents.find(TOPIC_EE_POSE))
     if ee:
         out.ee_t = np.array([message_time_ns(m) for m in ee], dtype=np.int64)
         out.ee = np.array([[m.msg.pose.position.x, m.msg.pose.position.y,
@@ -594,6 +597,10 @@ def executed_motion(contents: BagContents, robot: RobotParams, notes: list[str])
         out.ee = forward_kinematics(robot, np.hstack((pose, out.arm)))
         out.ee_source = "forward kinematics of /odom + /joint_states"
     return out
+
+
+def _by_stamp(messages: list[BagMessage]) -> list[BagMessage]:
+    return sorted(messages, key=message_time_ns)
 
 
 def _named(msg: Any, values: Sequence[float], names: Sequence[str]) -> list[float]:
@@ -654,7 +661,7 @@ def executions(plans: Sequence[RecordedPlan], events: Sequence[RobotEvent],
             ends = [e.time_ns for e in events if e.plan == plan.name
                     and e.state in ("done", "preempted")]
             end = ends[-1] if ends else bag_end_ns if bag_end_ns is not None else plan.stamp_ns
-        if k + 1 < len(kept) and kept[k + 1].stamp_ns < plan.end_ns:
+        if k + 1 < len(kept) and kept[k + 1].stamp_ns < end:
             end, how, preempted = kept[k + 1].stamp_ns, f"preempted by {kept[k + 1].name}", True
         if bag_end_ns is not None and end > bag_end_ns:
             end = max(plan.stamp_ns, bag_end_ns)
@@ -680,9 +687,10 @@ def _final_robot_values(name: str, events: Sequence[RobotEvent]) -> dict[str, st
 
 
 def window(times: np.ndarray, execution: Execution) -> np.ndarray:
-    """Indices of the samples at ``times`` (ns) that belong to the execution: [start, end)
-    when preempted, else [start, end] plus the first sample after the end (the robot's last
-    tracked step)."""
+    """Indices of the samples at ``times`` (ns) that belong to the execution: those strictly
+    between start and end, and for a plan that ran to its end also the first sample at or
+    after it (the robot's last tracked step, which it clamps to the plan's end). A sample at
+    the start itself precedes the robot's first step of the plan."""
     inside = np.flatnonzero((times > execution.start_ns) & (times < execution.end_ns))
     if execution.preempted or execution.end != "done":
         return inside

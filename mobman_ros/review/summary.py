@@ -114,8 +114,6 @@ KEY_STATE = "state"
 KEY_EE_MAX = "ee_error_max_m"
 KEY_EE_RMS = "ee_error_rms_m"
 KEY_SLIP = "slip_max_m_s"
-KEY_SAMPLES = "tracking_samples"
-KEY_JOINED = "joined_at_s"
 ROBOT_STATES = ("queued", "executing", "done", "preempted", "refused", "idle", "reference")
 
 LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}

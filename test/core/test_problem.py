@@ -133,12 +133,6 @@ def test_regenerations_depend_on_the_repair_seed(scenario, population):
     assert np.any(again.cost[regenerated] != ev.cost[regenerated])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="problem._individual_keys: np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) "
-    "is computed outside the np.errstate(over='ignore') block, so any repair.seed >= 2 emits "
-    "'RuntimeWarning: overflow encountered in scalar multiply' on every evaluate",
-)
 def test_a_repair_seed_evaluates_without_warnings(scenario):
     problem = PlanningProblem(
         scenario.with_changes(repair=dataclasses.replace(scenario.repair, seed=7))
@@ -289,12 +283,6 @@ def test_path_out_of_vertical_reach_raises_unreachable_error(scenario):
         PlanningProblem(high)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="elbow_from_height / problem._via_point on branch -1 return theta6 + 2 pi for a "
-    "forearm pointing back and down (see test_inverse_kinematics): the sampled q[0] elbow is "
-    "3.783 rad where the start IK gives -2.5 rad, and every individual is invalid",
-)
 def test_start_with_a_back_pointing_forearm_samples_from_the_start_state():
     target = forward_kinematics(RobotParams(), np.array([0, 0, 0, 0, 0, -2.5]))
     scenario = load_scenario(f"{SCENARIOS}/paper_mixed.yaml").with_changes(

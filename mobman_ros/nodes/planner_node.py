@@ -69,7 +69,9 @@ from mobman_ros.nodes.worker import LatestRequestWorker, Request
 NODE_NAME = "mobman_planner"
 STATUS_PLANNING = f"{NODE_NAME}: planning"
 STATUS_INPUTS = f"{NODE_NAME}: inputs"
+STATUS_STATE = f"{NODE_NAME}: state"
 PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
+HEARTBEAT_PERIOD_S = 1.0
 
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
@@ -131,6 +133,7 @@ class PlannerNode(Node):
         self._timeline = PlanTimeline()
         self._marker_ids: set[tuple[str, int]] = set()
         self._refused: tuple[str, int] = ("", 0)  # last refused obstacle message, time
+        self._robot_fresh = False  # the last look at odom + joint_states found them fresh
 
         group = ReentrantCallbackGroup()
         self._arm_pub = self.create_publisher(JointTrajectory, "arm_trajectory", LATCHED)
@@ -169,6 +172,7 @@ class PlannerNode(Node):
         self.create_service(Trigger, "~/replan", self._guard(self._on_replan), callback_group=group)
         self.create_service(Trigger, "~/cancel", self._guard(self._on_cancel), callback_group=group)
         self._worker = LatestRequestWorker(self._plan_request, self._on_worker_error)
+        self.create_timer(HEARTBEAT_PERIOD_S, self._guard(self._heartbeat), callback_group=group)
         if self._settings.static_obstacles:
             self._publish_markers(self._timeline.last)
         self.get_logger().info(
@@ -243,10 +247,27 @@ class PlannerNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         with self._lock:
             self._odom = (msg, self._now_ns())
+        self._robot_heard()
 
     def _on_joints(self, msg: JointState) -> None:
         with self._lock:
             self._joints = (msg, self._now_ns())
+        self._robot_heard()
+
+    def _robot_heard(self) -> None:
+        """Report once when plans start from the robot's state (again)."""
+        with self._lock:
+            if self._robot_fresh or self._odom is None or self._joints is None:
+                return
+            state = self._fresh_robot_state(self._now_ns(), self._settings.state_timeout)
+            self._robot_fresh = state is not None
+        if state is not None:
+            self._report(
+                STATUS_INPUTS,
+                "OK",
+                "robot state heard: plans from rest start from it",
+                {"x": float(state[0][0]), "y": float(state[0][1]), "heading": float(state[0][2])},
+            )
 
     def _on_replan(self, _request: Trigger.Request, response: Trigger.Response):
         with self._lock:
@@ -290,13 +311,17 @@ class PlannerNode(Node):
             path = request.payload or self._last_path
         attempts = settings.handover_retries + 1
         for attempt in range(attempts):
+            delay = settings.handover_delay * 2**attempt  # each retry looks further ahead
             try:
-                start = self._choose_start(path, settings, obstacles)
+                start = self._choose_start(path, settings, obstacles, delay)
                 problem = ProgressProblem(start.scenario)
             except PlanningInputError as exc:
                 self._fail(request, str(exc))
                 return
-            deadline = start.handover_ns
+            # a handover plan must be out start_lead before it starts, as a plan from rest
+            deadline = None
+            if start.handover_ns is not None:
+                deadline = start.handover_ns - int(settings.start_lead * NS)
             progress = self._progress_reporter(request, problem)
 
             def stop(deadline: int | None = deadline) -> bool:
@@ -316,8 +341,8 @@ class PlannerNode(Node):
                 self._report(
                     STATUS_PLANNING,
                     "WARN",
-                    f"request {request.id}: planning took {result.wall_time_s:.2f} s, past the "
-                    f"handover (handover_delay {settings.handover_delay} s); "
+                    f"request {request.id}: planning took {result.wall_time_s:.2f} s, too long for "
+                    f"a handover {delay:g} s ahead (start_lead {settings.start_lead:g} s); "
                     + ("retrying with a later handover" if attempt + 1 < attempts else "giving up"),
                     {"request": request.id, "attempt": attempt + 1},
                 )
@@ -327,14 +352,18 @@ class PlannerNode(Node):
         self._fail(request, f"no plan ready before the handover in {attempts} attempt(s)")
 
     def _choose_start(
-        self, path: PathRequest, settings: PlannerSettings, obstacles: tuple[np.ndarray, ...]
+        self,
+        path: PathRequest,
+        settings: PlannerSettings,
+        obstacles: tuple[np.ndarray, ...],
+        handover_delay: float,
     ) -> StartChoice:
         template = settings.template.with_changes(obstacles=obstacles)
         now = self._now_ns()
         with self._lock:
             busy = self._timeline.busy(now)
             if busy:
-                handover = now + int(settings.handover_delay * NS)
+                handover = now + int(handover_delay * NS)
                 q, qd, wheels = self._timeline.state(handover)
             robot = None if busy else self._fresh_robot_state(now, settings.state_timeout)
         if busy:
@@ -346,6 +375,16 @@ class PlannerNode(Node):
                 q[2] += 2 * math.pi * round((template.goal_heading - q[2]) / (2 * math.pi))
             scenario = scenario_from_state(template, q, path.waypoints, path.times)
             return StartChoice(scenario, wheels, None, "robot state")
+        with self._lock:
+            stale, self._robot_fresh = self._robot_fresh, False
+        if stale:
+            self._report(
+                STATUS_INPUTS,
+                "WARN",
+                f"robot state older than state_timeout ({settings.state_timeout} s): planning "
+                "from the start parameters",
+                {},
+            )
         scenario = template.with_changes(waypoints=path.waypoints, times=path.times)
         return StartChoice(scenario, np.zeros(2), None, "start parameters")
 
@@ -473,6 +512,26 @@ class PlannerNode(Node):
         self._fail(request, f"internal error {exc!r}")
 
     # -- outputs ---------------------------------------------------------------------------
+    def _heartbeat(self) -> None:
+        """The node's state once a second: request being planned, robot state, obstacles."""
+        now = self._now_ns()
+        with self._lock:
+            heard = self._odom is not None and self._joints is not None
+            fresh = heard and self._fresh_robot_state(now, self._settings.state_timeout) is not None
+            last = self._timeline.last
+            busy = self._timeline.busy(now)
+            count = len(self._obstacles.polygons())
+        running = self._worker.running
+        robot = "fresh" if fresh else ("stale" if heard else "not heard")
+        message = f"planning request {running.id}" if running else "idle"
+        values = {
+            "robot_state": robot,
+            "obstacles": count,
+            "last_plan": cv.stamp_text(last.stamp_ns) if last else "",
+            "plan_executing": busy,
+        }
+        publish_status(self._diag_pub, now, STATUS_STATE, "OK", message, values, NODE_NAME)
+
     def _publish_markers(self, record: PublishedPlan | None) -> None:
         with self._lock:
             named = self._obstacles.named()

@@ -16,6 +16,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path as PathMsg
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.planner import plan_scenario
@@ -23,6 +24,7 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParam
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes.probe import LATCHED
 
 pytestmark = pytest.mark.integration
 
@@ -45,10 +47,8 @@ def graph(launch, config_dir):
     graph.probe.subscribe("joint_states", JointState)
     graph.probe.subscribe("odom", Odometry)
     graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
-    if not graph.probe.wait_for(lambda: graph.probe.received("odom"), 10.0):
-        graph.fail_with_logs("no odom from the fake robot")
-    graph.trigger(f"/{PLANNER}/replan")  # the planner answers: it is up
-    time.sleep(0.2)  # and has heard odom and joint_states
+    # the planner hears the robot (its state heartbeat says so)
+    graph.wait_status(lambda s: cv.status_values(s).get("robot_state") == "fresh")
     yield graph
     graph.close()
 
@@ -158,6 +158,47 @@ def test_a_path_during_execution_hands_over_without_a_jump(graph):
         [(stamp_s(m), np.array(m.position), np.array(m.velocity)) for m in joints], joint_peak
     )
     check_continuity([(stamp_s(m), *odom_state(m)) for m in odom], peak[:3], angles=(2,))
+
+
+def test_the_robot_refuses_bad_trajectories_and_keeps_its_state(graph, config_dir):
+    scenario = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    plan = plan_scenario(scenario).plan
+    arm_pub = graph.probe.publisher("arm_trajectory", JointTrajectory, LATCHED)
+    wheel_pub = graph.probe.publisher("wheel_trajectory", JointTrajectory, LATCHED)
+    before = graph.probe.messages("odom")[-1]
+
+    def send(stamp, arm, wheels):
+        mark = graph.mark()
+        arm_pub.publish(arm)
+        wheel_pub.publish(wheels)
+        return mark
+
+    def wheels(stamp):
+        return cv.wheel_trajectory_msg(plan, scenario.robot, stamp, "map")
+
+    stamp = time.time_ns() + NS // 2
+    arm = cv.arm_trajectory_msg(plan, stamp, "map")
+    arm.joint_names = ["shoulder", "theta5", "theta6"]
+    mark = send(stamp, arm, wheels(stamp))
+    robot_event(graph, "refused", cv.stamp_text(stamp), mark)
+
+    stamp += 1000
+    arm = cv.arm_trajectory_msg(plan, stamp, "map")
+    arm.points[3].time_from_start = arm.points[2].time_from_start
+    mark = send(stamp, arm, wheels(stamp))
+    status = robot_event(graph, "refused", cv.stamp_text(stamp), mark)
+    assert "increase strictly" in status.message
+
+    stamp += 1000  # a good plan, but it starts at the paper start, far from the robot
+    mark = send(stamp, cv.arm_trajectory_msg(plan, stamp, "map"), wheels(stamp))
+    status = robot_event(graph, "refused", cv.stamp_text(stamp), mark)
+    assert "start_tolerance" in status.message
+    time.sleep(0.2)
+    after = graph.probe.messages("odom")[-1]
+    np.testing.assert_allclose(cv.odometry_pose(after), cv.odometry_pose(before), atol=1e-12)
+    assert all(
+        s.level == DiagnosticStatus.ERROR for s in graph.statuses(mark) if "refused" in s.message
+    )
 
 
 def check_continuity(samples, peak_acceleration, angles=()) -> None:

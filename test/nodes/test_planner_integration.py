@@ -16,6 +16,7 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PolygonInstanceStamped
 from nav_msgs.msg import Path as PathMsg
+from visualization_msgs.msg import MarkerArray
 
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.kinematics import forward_kinematics
@@ -23,7 +24,7 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes.probe import LATCHED
+from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
 
 pytestmark = pytest.mark.integration
 
@@ -39,6 +40,7 @@ def planner(launch, config_dir):
     )
     graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
     graph.obstacle_pub = graph.probe.publisher("obstacles", PolygonInstanceStamped, LATCHED)
+    graph.probe.subscribe("markers", MarkerArray, LATCHED_IN)
     yield graph
     graph.close()
 
@@ -80,6 +82,11 @@ def request_of(status) -> int:
 def set_ok(graph, values) -> None:
     results = graph.set_parameters(NODE, values)
     assert all(r.successful for r in results), [r.reason for r in results]
+
+
+def wait_until_idle(graph) -> None:
+    """Sleep until the last published plan has ended (no handover for the next request)."""
+    time.sleep(max(0.0, (graph.busy_until_ns - time.time_ns()) / 1e9 + 0.05))
 
 
 def flatten(mapping, prefix=""):
@@ -151,12 +158,68 @@ def test_each_bad_input_is_an_error_diagnostic_and_replan_still_answers(planner)
         assert response.message.startswith("request ") or "no valid path" in response.message
     assert not planner.plans()  # nothing was published
     assert planner.processes[0].process.poll() is None
+    set_ok(planner, {"replan_on_obstacles": False})  # remove obstacle 7 without a replan
+    mark = publish_obstacle(planner, [], 7)  # fewer than 3 points: removes id 7
+    planner.wait_status(lambda s: "obstacle id 7 removed; 0 obstacle(s)" in s.message, mark)
+    set_ok(planner, {"replan_on_obstacles": True})
+
+
+def test_cancel_stops_the_running_request(planner):
+    set_ok(planner, {"ga.generations": 2000})
+    before = set(planner.plans())
+    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
+    running = request_of(first_progress(planner, mark))
+    response = planner.trigger(f"/{NODE}/cancel")
+    assert response.success and response.message == f"cancelled request {running}"
+    outcome(planner, mark, WARN, f"request {running} cancelled by ~/cancel")
+    set_ok(planner, {"ga.generations": 40})
+    time.sleep(0.5)
+    assert set(planner.plans()) == before
+    assert planner.trigger(f"/{NODE}/cancel").message == "nothing to cancel"
+
+
+def test_only_the_latest_request_is_ever_published(planner):
+    set_ok(planner, {"ga.generations": 2000})  # a slow plan
+    before = set(planner.plans())
+    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
+    first = request_of(first_progress(planner, mark))
+    set_ok(planner, {"ga.generations": 40})  # applies to the next plan
+    last_line = np.array([[2.0, 0.0, 1.0], [-1.5, 1.8, 1.8]])
+    publish_path(planner, last_line)
+    outcome(planner, mark, WARN, f"request {first} superseded by request {first + 1}")
+    status = outcome(planner, mark)
+    values = cv.status_values(status)
+    assert request_of(status) == first + 1 and values["generations"] == "40"
+    assert values["start"] == "start parameters"
+    parts = planner.wait_plan(values["plan"])
+    planner.busy_until_ns = cv.time_ns(parts["arm_trajectory"].header.stamp) + int(
+        float(values["duration_s"]) * 1e9
+    )
+    time.sleep(0.5)  # a stale plan would arrive now
+    new = set(planner.plans()) - before
+    assert [cv.stamp_text(s) for s in new] == [values["plan"]]
+    arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
+    q, _, _ = cv.whole_body_motion(cv.base_trajectory_arrays(parts["base_trajectory"]), arm)
+    np.testing.assert_allclose(forward_kinematics(RobotParams(), q[-1]), last_line[-1], atol=1e-3)
+
+
+def test_a_handover_plan_that_is_not_ready_in_time_is_not_published(planner):
+    # the last test's plan is still executing, so this is a handover 0.3 s ahead
+    assert time.time_ns() < planner.busy_until_ns - 2 * 10**9
+    set_ok(planner, {"ga.generations": 2000, "handover_delay": 0.3, "handover_retries": 1})
+    before = set(planner.plans())
+    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
+    retry = outcome(planner, mark, WARN, "retrying with a later handover")
+    outcome(planner, mark, WARN, "giving up")
+    failed = outcome(planner, mark, ERROR, "no plan ready before the handover in 2 attempt(s)")
+    assert request_of(failed) == request_of(retry)
+    set_ok(planner, {"ga.generations": 40, "handover_delay": 1.0, "handover_retries": 2})
+    assert set(planner.plans()) == before
 
 
 def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
+    wait_until_idle(planner)  # so this plan starts from the start parameters, as the core's
     set_ok(planner, {"replan_on_obstacles": False})
-    mark = publish_obstacle(planner, [], 7)  # fewer than 3 points: removes id 7
-    planner.wait_status(lambda s: "obstacle id 7 removed; 0 obstacle(s)" in s.message, mark)
     scenario = load_scenario(config_dir / "scenarios" / "paper_obstacle.yaml")
     polygon = scenario.obstacles[0].astype(np.float32).astype(float)  # Point32 is float32
     mark = publish_obstacle(planner, polygon, 8)
@@ -193,38 +256,25 @@ def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
     ).any()  # without the obstacle the plan would drive through it
 
 
-def test_only_the_latest_request_is_ever_published(planner):
-    # a slow plan, with a handover far enough ahead that only supersession can stop it
-    set_ok(planner, {"ga.generations": 2000, "handover_delay": 30.0})
-    before = set(planner.plans())
-    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
-    first = request_of(first_progress(planner, mark))
-    set_ok(planner, {"ga.generations": 40, "handover_delay": 1.0})  # applies to the next plan
-    last_line = np.array([[2.0, 0.0, 1.0], [-1.5, 1.8, 1.8]])
-    publish_path(planner, last_line)
-    outcome(planner, mark, WARN, f"request {first} superseded by request {first + 1}")
-    status = outcome(planner, mark)
-    values = cv.status_values(status)
-    assert request_of(status) == first + 1 and values["generations"] == "40"
-    assert values["start"] == "handover"  # the obstacle test's plan is still executing
-    parts = planner.wait_plan(values["plan"])
-    time.sleep(0.5)  # a stale plan would arrive now
-    new = set(planner.plans()) - before
-    assert [cv.stamp_text(s) for s in new] == [values["plan"]]
-    arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
-    q, _, _ = cv.whole_body_motion(cv.base_trajectory_arrays(parts["base_trajectory"]), arm)
-    np.testing.assert_allclose(forward_kinematics(RobotParams(), q[-1]), last_line[-1], atol=1e-3)
-
-
-def test_cancel_stops_the_running_request(planner):
-    set_ok(planner, {"ga.generations": 2000, "handover_delay": 30.0})
-    before = set(planner.plans())
-    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
-    running = request_of(first_progress(planner, mark))
-    response = planner.trigger(f"/{NODE}/cancel")
-    assert response.success and response.message == f"cancelled request {running}"
-    outcome(planner, mark, WARN, f"request {running} cancelled by ~/cancel")
-    set_ok(planner, {"ga.generations": 40, "handover_delay": 1.0})
-    time.sleep(0.5)
-    assert set(planner.plans()) == before
-    assert planner.trigger(f"/{NODE}/cancel").message == "nothing to cancel"
+def test_static_obstacles_and_markers(planner):
+    text = "[[[10.0, 10.0], [11.0, 10.0], [11.0, 11.0]]]"
+    mark = planner.mark()
+    set_ok(planner, {"static_obstacles": text})
+    planner.wait_status(lambda s: "static_obstacles; 2 obstacle(s)" in s.message, mark)
+    markers = planner.probe.wait_for(
+        lambda: [
+            m
+            for a in planner.probe.messages("markers")
+            for m in a.markers
+            if m.ns == "obstacles" and m.action == m.ADD and m.points and m.points[0].x == 10.0
+        ],
+        10.0,
+    )
+    assert markers and len(markers[-1].points) == 4  # closed triangle
+    set_ok(planner, {"static_obstacles": ""})
+    plan_parts = [
+        a
+        for a in planner.probe.messages("markers")
+        if any(m.ns == "plan_ee_path" for m in a.markers)
+    ]
+    assert plan_parts  # the plans were drawn too

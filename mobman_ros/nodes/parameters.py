@@ -38,9 +38,12 @@ class ParameterSpec:
     description: str
     float_range: tuple[float, float] | None = None
     integer_range: tuple[int, int] | None = None
+    read_only: bool = False
 
     def descriptor(self) -> ParameterDescriptor:
-        descriptor = ParameterDescriptor(name=self.name, description=self.description)
+        descriptor = ParameterDescriptor(
+            name=self.name, description=self.description, read_only=self.read_only
+        )
         if self.float_range is not None:
             lo, hi = self.float_range
             descriptor.floating_point_range = [
@@ -213,8 +216,9 @@ def planner_specs() -> list[ParameterSpec]:
 
 
 def fake_robot_specs() -> list[ParameterSpec]:
-    """Every parameter of ``mobman_fake_robot`` (msg_docs/fake_robot_node.md)."""
-    return [
+    """Every parameter of ``mobman_fake_robot`` (msg_docs/fake_robot_node.md); read once at
+    start, so read-only."""
+    specs = [
         ParameterSpec("rate", 50.0, "simulation and publishing rate, Hz", (1.0, 1000.0)),
         ParameterSpec("substeps", 5, "integration substeps per tick", integer_range=(1, 100)),
         ParameterSpec("marker_rate", 10.0, "robot marker rate, Hz", (0.1, 100.0)),
@@ -235,6 +239,7 @@ def fake_robot_specs() -> list[ParameterSpec]:
         ParameterSpec("initial.elbow", "up", "elbow branch of the initial IK: 'up' or 'down'"),
         *robot_specs(),
     ]
+    return [dataclasses.replace(spec, read_only=True) for spec in specs]
 
 
 @dataclass(frozen=True)

@@ -37,6 +37,7 @@ class GraphProbe:
         self._executor.add_node(self.node)
         self._lock = threading.Lock()
         self._messages: dict[str, list[tuple[int, Any]]] = {}
+        self._clients: dict[str, Any] = {}
         self._thread = threading.Thread(target=self._spin, daemon=True, name=name)
         self._thread.start()
 
@@ -89,18 +90,17 @@ class GraphProbe:
             time.sleep(period)
 
     def call(self, srv_type: type, name: str, request: Any, timeout: float = 10.0) -> Any:
-        """Call a service; returns the response (None on timeout)."""
-        client = self.node.create_client(srv_type, name)
-        try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                return None
-            future = client.call_async(request)
-            done = threading.Event()
-            future.add_done_callback(lambda _f: done.set())
-            done.wait(timeout)
-            return future.result() if future.done() else None
-        finally:
-            self.node.destroy_client(client)
+        """Call a service (one client per name, kept); the response, None on timeout."""
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.node.create_client(srv_type, name)
+        if not client.wait_for_service(timeout_sec=timeout):
+            return None
+        future = client.call_async(request)
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        done.wait(timeout)
+        return future.result() if future.done() else None
 
     def close(self) -> None:
         self._executor.shutdown()

@@ -44,8 +44,10 @@ test-fast: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/mobman-paper-table
 
-# Placeholder until the bench module exists.
+# Issue 5's table (bench/, about 4 minutes; the first run also fills runs/bench/best_known.json):
+# bench-only libraries (Pinocchio, cma, DEAP) go into the same venv, held to the project's pins.
 bench: $(STAMP)
+	$(PIP) install -q -r bench/requirements.txt -c requirements.txt
 	$(PY) -m bench
 
 # -m stress overrides the default "-m 'not stress'" in pyproject.toml; exit 5 = none collected yet.

@@ -506,6 +506,23 @@ def _actuator_torques(
 
 
 @_jit
+def generalized_forces(
+    k: Constants, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> np.ndarray:
+    """dynamics.generalized_forces on (B, 6) states: (B, 6) ``[Fx, Fy, tau_p, tau4-6]``."""
+    out = np.empty((q.shape[0], 6))
+    for b in range(q.shape[0]):
+        phi = q[b, 3] + q[b, 2]
+        forces = _newton_euler(
+            k, qd[b], qdd[b], math.cos(phi), math.sin(phi), math.cos(q[b, 4]),
+            math.sin(q[b, 4]), math.cos(q[b, 5]), math.sin(q[b, 5]),
+        )  # fmt: skip
+        for m in range(6):
+            out[b, m] = forces[m]
+    return out
+
+
+@_jit
 def actuator_torques(k: Constants, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     """dynamics.actuator_torques on (B, 6) states [m, m, rad, ...]: (B, 5) N m."""
     out = np.empty((q.shape[0], 5))
@@ -694,6 +711,7 @@ def warm_up() -> None:
     via_rollout(k, x)
     footprints_collide(np.zeros((1, 2)), np.zeros(1), 0.7, 0.5, edges)
     actuator_torques(k, np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 6)))
+    generalized_forces(k, np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 6)))
 
 
 __all__ = [
@@ -705,6 +723,7 @@ __all__ = [
     "draw_multiples",
     "evaluate_population",
     "footprints_collide",
+    "generalized_forces",
     "individual_key",
     "obstacle_edges",
     "via_rollout",

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from mobman_ros.core import geometry, inverse_kinematics, kernels
-from mobman_ros.core.dynamics import actuator_torques
+from mobman_ros.core.dynamics import actuator_torques, generalized_forces
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.problem import (
     PlanningProblem,
@@ -176,7 +176,7 @@ def test_wrap_is_numpys():
     assert np.all((compiled > -math.pi) & (compiled <= math.pi))
 
 
-def test_actuator_torques_match_dynamics(problem):
+def test_dynamics_match_the_numpy_newton_euler(problem):
     rng = np.random.default_rng(9)
     q = rng.uniform(-3.0, 3.0, (500, 6))
     qd = rng.normal(size=(500, 6))
@@ -184,6 +184,10 @@ def test_actuator_torques_match_dynamics(problem):
     expected = actuator_torques(problem.robot, q, qd, qdd)
     compiled = kernels.actuator_torques(_kernel_constants(problem), q, qd, qdd)
     np.testing.assert_allclose(compiled, expected, rtol=1e-12, atol=1e-10)
+    forces = kernels.generalized_forces(_kernel_constants(problem), q, qd, qdd)
+    np.testing.assert_allclose(
+        forces, generalized_forces(problem.robot, q, qd, qdd), rtol=1e-12, atol=1e-10
+    )
 
 
 POLYGONS = [

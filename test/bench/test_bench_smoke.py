@@ -1,0 +1,82 @@
+"""The bench code runs end to end on tiny budgets (``python -m bench --quick``).
+
+No timing is asserted: only that every row produces its figures and that the figures
+that do not depend on the machine hold (same GA results however it is driven, Pinocchio
+agreeing with our dynamics, the best known cost bounding every method's best).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+
+import pytest
+
+from bench import node
+from bench.__main__ import main
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    output = tmp_path_factory.mktemp("bench") / "results.json"
+    assert main(["--quick", "--rows", "1,2,3,4", "--output", str(output)]) == 0
+    return json.loads(output.read_text())
+
+
+def test_planning_row(quick):
+    row = quick["planning"]["paper_mixed"]
+    assert row["feasible"] == 1.0
+    assert row["plan_ms"]["min"] <= row["plan_ms"]["median"] <= row["plan_ms"]["max"]
+    assert row["evaluations_per_s"] > 0
+    parts = sum(row["parts_ms_median"].values())
+    assert parts == pytest.approx(row["plan_ms"]["median"], rel=0.5)
+    assert quick["planning_numpy"]["paper_mixed"]["kernels"] is False
+
+
+def test_one_at_a_time_row_drives_the_same_ga(quick):
+    row = quick["one_at_a_time"]
+    assert row["same_best_cost"] is True
+    assert row["fitness_calls_per_run"] == 100  # 2 generations of 50
+    assert set(row["ga_s_median"]) == {
+        "vectorised_kernels",
+        "vectorised_numpy",
+        "one_at_a_time_numpy",
+        "one_at_a_time_kernels",
+    }
+
+
+def test_dynamics_row(quick):
+    row = quick["dynamics"]
+    if importlib.util.find_spec("pinocchio") is None:
+        assert row["available"] is False
+        return
+    assert row["max_difference_over_scale"] < 1e-12
+    assert row["holding_torque_tau5_pinocchio"] == pytest.approx(83.385, abs=1e-3)
+
+
+def test_quality_row(quick):
+    block = quick["quality"]["paper_mixed"]
+    assert {"genetic", "random"} <= set(block["methods"])
+    for method, row in block["methods"].items():
+        assert row["evaluations"] == 100, method
+        assert row["median_best"] >= block["best_known"]
+        assert 0.0 <= row["within_1pct"] <= 1.0
+    assert math.isfinite(block["best_known"])
+
+
+def test_node_row_says_when_the_latency_script_is_missing(tmp_path, monkeypatch):
+    monkeypatch.setattr(node, "SCRIPT", tmp_path / "node_latency.py")
+    row = node.measure()
+    assert row["available"] is False and "not available yet" in row["reason"]
+
+
+def test_node_row_keeps_the_scripts_json_figures(tmp_path, monkeypatch):
+    script = tmp_path / "bench" / "node_latency.py"
+    script.parent.mkdir()
+    (script.parent / "__init__.py").write_text("")
+    script.write_text('print("measuring")\nprint(\'{"median_ms": 12.5, "samples": 20}\')\n')
+    monkeypatch.setattr(node, "SCRIPT", script)
+    row = node.measure(timeout_s=60)
+    assert row["available"] is True
+    assert row["figures"] == {"median_ms": 12.5, "samples": 20}

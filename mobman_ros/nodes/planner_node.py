@@ -50,7 +50,7 @@ from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.handover import scenario_from_state
 from mobman_ros.core.optimizers.base import GenerationRecord
 from mobman_ros.core.planner import PlanResult, plan_scenario
-from mobman_ros.core.problem import PlanningProblem
+from mobman_ros.core.problem import PlanningProblem, ProblemEvaluation
 from mobman_ros.core.scenario import Scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
@@ -103,7 +103,7 @@ class ProgressProblem(PlanningProblem):
 
     best_figures: tuple[float, float] = (math.nan, math.nan)
 
-    def evaluate(self, x: np.ndarray):  # noqa: ANN201 - the core's ProblemEvaluation
+    def evaluate(self, x: np.ndarray) -> ProblemEvaluation:
         figures = super().evaluate(x)
         cost = np.where(figures.valid, figures.cost, np.inf)
         if np.isfinite(cost).any():

@@ -23,6 +23,14 @@ from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.trajectories import EndEffectorPath
 
+# Bounds that keep the numerics finite (squared lengths and times, spline knot spacing) and
+# the plan's size bounded; input beyond them is refused with a ScenarioError.
+MAX_COORDINATE_M = 1e6  # |x|, |y|, |z| of the waypoints and |x|, |y| of the start, m
+MAX_DURATION_S = 1e6  # s
+MAX_OUTPUT_SAMPLES = 100_000  # duration / output_dt
+MIN_TIME_STEP_S = 1e-9  # between path stamps (the resolution of ROS time)
+MERGE_DISTANCE_M = 1e-9  # consecutive untimed waypoints closer than this are one point
+
 
 @dataclass(frozen=True)
 class StartState:
@@ -93,6 +101,11 @@ class Scenario:
             )
         if not np.all(np.isfinite(points)):
             raise ScenarioError("path.waypoints contain NaN or infinite values")
+        if np.max(np.abs(points)) > MAX_COORDINATE_M:
+            raise ScenarioError(
+                f"path.waypoints reach {np.max(np.abs(points)):.3g} m from the origin; expected "
+                f"coordinates within +-{MAX_COORDINATE_M:g} m"
+            )
         _positive("duration", self.duration)
         times = None if self.times is None else np.asarray(self.times, dtype=float)
         if times is not None:
@@ -102,12 +115,17 @@ class Scenario:
                 )
             if np.any(np.diff(times) <= 0):
                 raise ScenarioError("path.times must be strictly increasing")
+            if np.any(np.diff(times) < MIN_TIME_STEP_S):
+                raise ScenarioError(
+                    f"path.times must increase by at least {MIN_TIME_STEP_S:g} s per waypoint"
+                )
             times = times - times[0]
             if points.shape[0] < 2:
                 raise ScenarioError("a timed path needs at least 2 waypoints")
             object.__setattr__(self, "duration", float(times[-1]))
         else:
-            keep = np.concatenate(([True], np.any(np.diff(points, axis=0) != 0.0, axis=1)))
+            steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+            keep = np.concatenate(([True], steps > MERGE_DISTANCE_M))
             points = points[keep]
             if points.shape[0] == 1:
                 points = np.vstack((points, points))
@@ -145,8 +163,26 @@ class Scenario:
             raise ScenarioError(
                 f"output_dt {self.output_dt} s is longer than the duration {self.duration} s"
             )
+        if self.output_dt > self.duration / 2.0:
+            raise ScenarioError(
+                f"output_dt {self.output_dt} s leaves fewer than 3 samples in the duration "
+                f"{self.duration} s; expected at most half the duration"
+            )
+        if self.duration > MAX_DURATION_S:
+            raise ScenarioError(f"duration {self.duration} s exceeds {MAX_DURATION_S:g} s")
+        if self.duration / self.output_dt > MAX_OUTPUT_SAMPLES:
+            raise ScenarioError(
+                f"duration {self.duration} s / output_dt {self.output_dt} s gives more than "
+                f"{MAX_OUTPUT_SAMPLES} samples; expected a larger output_dt"
+            )
         for name in ("x", "y", "heading", "heading_rate", "shoulder_rate"):
             _finite(f"start.{name}", getattr(self.start, name))
+        for name in ("x", "y"):
+            if abs(getattr(self.start, name)) > MAX_COORDINATE_M:
+                raise ScenarioError(
+                    f"start.{name} {getattr(self.start, name):.3g} m is beyond "
+                    f"+-{MAX_COORDINATE_M:g} m"
+                )
         if self.start.elbow not in ("up", "down"):
             raise ScenarioError(f"start.elbow must be 'up' or 'down', got {self.start.elbow!r}")
         polygons = tuple(

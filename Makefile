@@ -40,9 +40,10 @@ test: lint
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not integration and not stress" test/
 
-# Issue 4 switches this to the ROS demo: $(PY) -m mobman_ros.demo
+# The main job: planner, fake robot and recorder on the paper's obstacle scenario, with a
+# replan mid-execution, ending with a bag in runs/ and its review (README, "The demo").
 demo: $(STAMP)
-	$(VENV)/bin/mobman-paper-table
+	$(PY) -m mobman_ros.demo
 
 # Issue 5's table (bench/, about 4 minutes; the first run also fills runs/bench/best_known.json):
 # bench-only libraries (Pinocchio, cma, DEAP) go into the same venv, held to the project's pins.

@@ -1,0 +1,134 @@
+"""The demo's entry point (what `make demo` runs), across processes, and its bag read back."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.integration
+
+EXPECTED_TOPICS = {
+    "/ee_path",
+    "/obstacles",
+    "/odom",
+    "/joint_states",
+    "/ee_pose",
+    "/arm_trajectory",
+    "/wheel_trajectory",
+    "/base_trajectory",
+    "/planned_path",
+    "/markers",
+    "/diagnostics",
+}
+
+
+def _bag(output_dir: Path) -> Path:
+    bags = [p for p in output_dir.iterdir() if p.is_dir() and (p / "metadata.yaml").exists()]
+    assert len(bags) == 1, f"expected one bag in {output_dir}, found {bags}"
+    return bags[0]
+
+
+def _counts_rosbags(bag: Path) -> dict[str, int]:
+    from rosbags.highlevel import AnyReader
+
+    counts: dict[str, int] = {}
+    with AnyReader([bag]) as reader:
+        for connection, _, _ in reader.messages():
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    return counts
+
+
+def _counts_mcap(bag: Path) -> dict[str, int]:
+    from mcap_ros2.reader import read_ros2_messages
+
+    counts: dict[str, int] = {}
+    for mcap in sorted(bag.glob("*.mcap")):
+        for message in read_ros2_messages(str(mcap)):
+            counts[message.channel.topic] = counts.get(message.channel.topic, 0) + 1
+    return counts
+
+
+def test_demo_records_the_whole_run_and_reviews_it(ros_env, tmp_path):
+    """Exit 0 within its minute; the bag holds every topic, metadata counts equal what both
+    readers decode, two plans were published and executed, and the figures exist."""
+    run = subprocess.run(
+        [sys.executable, "-m", "mobman_ros.demo", "--output-dir", str(tmp_path)],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    bag = _bag(tmp_path)
+    metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    listed = {
+        t["topic_metadata"]["name"]: t["message_count"]
+        for t in metadata["topics_with_message_count"]
+    }
+    assert EXPECTED_TOPICS <= set(listed), EXPECTED_TOPICS - set(listed)
+    assert _counts_rosbags(bag) == listed
+    assert _counts_mcap(bag) == listed
+    assert listed["/arm_trajectory"] == listed["/wheel_trajectory"] == 2  # two plans
+    assert listed["/ee_path"] == 2
+    for name in ("scene", "joints", "torques", "manipulability"):
+        assert (bag / "review" / f"{name}.png").stat().st_size > 10_000
+    assert "done" in run.stdout and "preempted" in run.stdout.lower()
+    assert f"bag:     {bag}" in run.stdout
+
+
+def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(ros_env, tmp_path):
+    """SIGINT to the demo while the robot executes: every node stops, the bag is finished
+    (both readers open it, counts match metadata.yaml) and nothing is left running."""
+    demo = subprocess.Popen(
+        [sys.executable, "-m", "mobman_ros.demo", "--output-dir", str(tmp_path)],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    deadline = time.monotonic() + 90
+    seen = ""
+    while time.monotonic() < deadline:
+        line = demo.stdout.readline()
+        seen += line
+        if "executing plan" in line:
+            break
+    else:
+        demo.kill()
+        pytest.fail(f"the demo never started executing:\n{seen[-2000:]}")
+    demo.send_signal(signal.SIGINT)
+    out, _ = demo.communicate(timeout=60)
+    assert demo.returncode == 130, seen[-1000:] + out[-2000:]
+    bag = _bag(tmp_path)
+    metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    listed = {
+        t["topic_metadata"]["name"]: t["message_count"]
+        for t in metadata["topics_with_message_count"]
+    }
+    assert _counts_mcap(bag) == listed
+    assert _counts_rosbags(bag) == listed
+    assert listed.get("/arm_trajectory", 0) >= 1
+    assert "exited with" not in out  # each node stopped on its SIGINT
+    assert _nodes_in_domain(ros_env["ROS_DOMAIN_ID"]) == []
+
+
+def _nodes_in_domain(domain: str) -> list[int]:
+    """PIDs of mobman node processes still running with this ROS_DOMAIN_ID."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            cmdline = (proc / "cmdline").read_bytes()
+            environ = (proc / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"mobman_ros.nodes" in cmdline and f"ROS_DOMAIN_ID={domain}".encode() in environ:
+            found.append(int(proc.name))
+    return found

@@ -194,3 +194,34 @@ def wait_until(predicate, timeout: float = 5.0) -> bool:
             return True
         event.wait(0.005)
     return bool(predicate())
+
+
+# -- guarded callbacks ----------------------------------------------------------------------
+
+
+class RecordingLogger:
+    def __init__(self) -> None:
+        self.errors: list[str] = []
+
+    def error(self, message: str) -> None:
+        self.errors.append(message)
+
+
+def test_a_failing_callback_is_logged_and_a_service_answers_unsuccessfully():
+    from std_srvs.srv import Trigger
+
+    from mobman_ros.nodes.diagnostics import guarded
+
+    logger = RecordingLogger()
+
+    def on_message(msg):
+        raise KeyError(msg)
+
+    def on_service(request, response):
+        raise RuntimeError("broken")
+
+    assert guarded(on_message, logger)("x") is None
+    response = guarded(on_service, logger)(Trigger.Request(), Trigger.Response())
+    assert response.success is False and "RuntimeError('broken')" in response.message
+    assert len(logger.errors) == 2 and "on_message failed: KeyError('x')" in logger.errors[0]
+    assert guarded(lambda a, b: b, logger)(1, 2) == 2  # results pass through

@@ -5,6 +5,8 @@ Every method drives the same :class:`~mobman_ros.core.problem.PlanningProblem` t
 and within the torque bounds: a plan one would execute). Methods:
 
 * ``genetic``: the paper's GA (section 4; population 50, 40 generations = 2,000);
+* ``core_cmaes``: the project's CMA-ES (core/optimizers/cmaes.py: IPOP restarts, each run
+  from the best of 100 uniform scouts);
 * ``cmaes``: CMA-ES from the ``cma`` package, library defaults (population 8 in 4-D,
   sigma0 = 0.3 of the box), bounded by its ``BoundTransform`` in coordinates scaled to
   the box, restarted with a doubled population while budget remains (IPOP);
@@ -35,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from mobman_ros.core.optimizers.base import Evaluation, cost_ceiling, penalised_cost
+from mobman_ros.core.optimizers.cmaes import run_cmaes
 from mobman_ros.core.optimizers.genetic import decode, run_genetic
 from mobman_ros.core.optimizers.random_search import run_random_search
 from mobman_ros.core.problem import PlanningProblem
@@ -94,7 +97,7 @@ def run_random(recorder: Recorder, scenario: Scenario, seed: int) -> None:
     run_random_search(recorder, evaluations=recorder.budget, batch_size=50, seed=seed)
 
 
-def run_cmaes(recorder: Recorder, scenario: Scenario, seed: int) -> None:
+def run_cma_package(recorder: Recorder, scenario: Scenario, seed: int) -> None:
     import cma
 
     lower, upper = recorder.lower, recorder.upper
@@ -120,6 +123,10 @@ def run_cmaes(recorder: Recorder, scenario: Scenario, seed: int) -> None:
             es.tell(list(z), keys.tolist())
         popsize = 2 * es.popsize
         restart += 1
+
+
+def run_core_cmaes(recorder: Recorder, scenario: Scenario, seed: int) -> None:
+    run_cmaes(recorder, evaluations=recorder.budget, seed=seed)
 
 
 def _deap_toolbox(bits: int):
@@ -167,7 +174,8 @@ def run_deap(recorder: Recorder, scenario: Scenario, seed: int) -> None:
 
 METHODS: dict[str, Callable[[Recorder, Scenario, int], None]] = {
     "genetic": run_paper_ga,
-    "cmaes": run_cmaes,
+    "core_cmaes": run_core_cmaes,
+    "cmaes": run_cma_package,
     "deap": run_deap,
     "random": run_random,
 }

@@ -1,0 +1,249 @@
+"""CMA-ES with restarts (IPOP) over bounded real parameters: an alternative to the paper's GA.
+
+At an equal budget of 2,000 evaluations it finds cheaper plans than the GA of section 4
+on all four paper scenarios (``make bench``, row 4); the GA stays the paper-faithful
+default. This is the standard (mu/mu_w, lambda)-CMA-ES of Hansen's tutorial ("The CMA
+Evolution Strategy: A Tutorial", 2016) with its default constants, in coordinates scaled
+to the box ``[lower, upper] -> [0, 1]^D``:
+
+* sampling ``z_k = m + sigma B D n_k``, ``n_k ~ N(0, I)``; the objective sees
+  ``lower + (upper - lower) reflect(z_k)``, ``reflect`` folding the line onto [0, 1] (a
+  continuous, piecewise-linear bound handling; the update uses the unfolded ``z_k``);
+* ranking by the GA's rule (optimizers/base.py): the cost, plus eq 42's torque penalty
+  ``f_p = penalty_fraction * f_max`` of the batch where a torque bound breaks, last when
+  invalid;
+* each run starts from the best of ``scout`` uniform samples of the box (most of the
+  obstacle scenario's box is infeasible: a random mean often sees no valid sample);
+* cumulative step-size adaptation, rank-one and rank-mu covariance updates;
+* a run ends when the spread falls below ``TOL_X`` (in box units), the best key
+  stagnates, or the covariance degenerates; then a new run starts (new scouts) with
+  twice the population while budget remains (IPOP).
+
+Pure numpy, reproducible by ``seed``; one history record per ``record_every`` evaluations.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.optimizers.base import (
+    CandidateArchive,
+    Evaluation,
+    Objective,
+    OnGeneration,
+    OptimizerResult,
+    ShouldStop,
+    batch_record,
+    checked_bounds,
+    checked_evaluation,
+    cost_ceiling,
+    penalised_cost,
+)
+
+FIELDS = ("cost", "valid", "torque_ok")
+TOL_X = 1e-6  # end a run when sigma * max std < this, in box units (1e-6 of each range)
+TOL_KEY = 1e-12  # end a run when the best keys of recent batches differ by less (relative)
+MAX_CONDITION = 1e14  # end a run when the covariance's condition number exceeds this
+
+
+def reflect(z: np.ndarray) -> np.ndarray:
+    """Fold the real line onto [0, 1]: identity inside, mirrored at every integer."""
+    t = np.mod(z, 2.0)
+    return np.where(t <= 1.0, t, 2.0 - t)
+
+
+def _batch_keys(evaluation, penalty_fraction: float) -> np.ndarray:
+    f_max = cost_ceiling(evaluation.cost, evaluation.valid, penalty_fraction)
+    penalty = penalty_fraction * f_max if math.isfinite(f_max) else 0.0
+    return penalised_cost(evaluation.cost, evaluation.valid, evaluation.torque_ok, penalty)
+
+
+class _Strategy:
+    """The state of one CMA-ES run in box coordinates (D dimensions, population lam)."""
+
+    def __init__(self, mean: np.ndarray, sigma: float, lam: int) -> None:
+        d = mean.size
+        self.mean, self.sigma, self.lam = mean.copy(), sigma, lam
+        mu = lam // 2
+        weights = math.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+        self.weights = weights / weights.sum()
+        self.mu_eff = 1.0 / float(np.sum(self.weights**2))
+        self.c_sigma = (self.mu_eff + 2) / (d + self.mu_eff + 5)
+        self.d_sigma = (
+            1 + 2 * max(0.0, math.sqrt((self.mu_eff - 1) / (d + 1)) - 1) + self.c_sigma
+        )
+        self.c_c = (4 + self.mu_eff / d) / (d + 4 + 2 * self.mu_eff / d)
+        self.c_1 = 2 / ((d + 1.3) ** 2 + self.mu_eff)
+        self.c_mu = min(
+            1 - self.c_1, 2 * (self.mu_eff - 2 + 1 / self.mu_eff) / ((d + 2) ** 2 + self.mu_eff)
+        )
+        self.chi_n = math.sqrt(d) * (1 - 1 / (4 * d) + 1 / (21 * d * d))
+        self.p_sigma = np.zeros(d)
+        self.p_c = np.zeros(d)
+        self.cov = np.eye(d)
+        self.axes = np.eye(d)  # B: eigenvectors of C
+        self.scales = np.ones(d)  # D: square roots of C's eigenvalues
+        self.generation = 0
+        self.best_keys: list[float] = []
+
+    def ask(self, rng: np.random.Generator) -> np.ndarray:
+        """lam samples (lam, D) around the mean."""
+        normal = rng.standard_normal((self.lam, self.mean.size))
+        return self.mean + self.sigma * (normal * self.scales) @ self.axes.T
+
+    def tell(self, z: np.ndarray, keys: np.ndarray) -> None:
+        """Update from samples z (lam, D) and their ranking keys (lam,), lower is better."""
+        d = self.mean.size
+        mu = self.weights.size
+        order = np.argsort(keys, kind="stable")[:mu]
+        steps = (z[order] - self.mean) / self.sigma
+        old_mean = self.mean
+        self.mean = old_mean + self.sigma * (self.weights @ steps)
+        y = (self.mean - old_mean) / self.sigma
+        inv_sqrt = self.axes @ np.diag(1.0 / self.scales) @ self.axes.T  # C^(-1/2)
+        self.p_sigma = (1 - self.c_sigma) * self.p_sigma + math.sqrt(
+            self.c_sigma * (2 - self.c_sigma) * self.mu_eff
+        ) * (inv_sqrt @ y)
+        self.generation += 1
+        norm = float(np.linalg.norm(self.p_sigma))
+        decay = 1 - (1 - self.c_sigma) ** (2 * self.generation)
+        h_sigma = norm / math.sqrt(decay) / self.chi_n < 1.4 + 2 / (d + 1)
+        self.p_c = (1 - self.c_c) * self.p_c + h_sigma * math.sqrt(
+            self.c_c * (2 - self.c_c) * self.mu_eff
+        ) * y
+        rank_mu = (steps.T * self.weights) @ steps
+        correction = (1 - h_sigma) * self.c_c * (2 - self.c_c)
+        self.cov = (
+            (1 - self.c_1 - self.c_mu) * self.cov
+            + self.c_1 * (np.outer(self.p_c, self.p_c) + correction * self.cov)
+            + self.c_mu * rank_mu
+        )
+        self.sigma *= math.exp((self.c_sigma / self.d_sigma) * (norm / self.chi_n - 1))
+        self.cov = (self.cov + self.cov.T) / 2
+        eigenvalues, self.axes = np.linalg.eigh(self.cov)
+        self.scales = np.sqrt(np.maximum(eigenvalues, 1e-300))
+        self.best_keys.append(float(np.min(keys)))
+
+    def done(self) -> bool:
+        """The run has converged or degenerated (see the module docstring)."""
+        if self.sigma * float(np.max(np.sqrt(np.diag(self.cov)))) < TOL_X:
+            return True
+        if (self.scales.max() / self.scales.min()) ** 2 > MAX_CONDITION:
+            return True
+        window = 10 + int(math.ceil(30 * self.mean.size / self.lam))
+        recent = np.array(self.best_keys[-window:])
+        if len(self.best_keys) >= window and np.all(np.isfinite(recent)):
+            spread = float(recent.max() - recent.min())
+            return spread <= TOL_KEY * max(1.0, float(np.abs(recent).max()))
+        return not math.isfinite(self.sigma)
+
+
+def run_cmaes(
+    objective: Objective,
+    *,
+    evaluations: int = 2000,
+    seed: int = 0,
+    population: int | None = None,
+    sigma: float = 0.3,
+    scout: int = 100,
+    record_every: int = 50,
+    on_generation: OnGeneration | None = None,
+    should_stop: ShouldStop | None = None,
+    keep: int = 10,
+    penalty_fraction: float = 0.05,
+) -> OptimizerResult:
+    """Minimise ``objective`` by CMA-ES with IPOP restarts within ``evaluations``.
+
+    population: the first run's lambda (default ``4 + floor(3 ln D)``, 8 for the 4 encoded
+    accelerations); sigma: initial step in box units (0.3 of each range); scout: uniform
+    samples evaluated before each run, whose best is the run's first mean. The last batch
+    is cut to the budget. ``should_stop()`` is asked before each batch. The candidate
+    archive and the history take the batches ``record_every`` evaluations at a time (one
+    record per at least that many; the archive's bookkeeping costs more than a small
+    batch's evaluation). Candidates are ranked by the GA's rule with ``penalty_fraction``.
+    """
+    for name, value, least in (
+        ("evaluations", evaluations, 1),
+        ("seed", seed, 0),
+        ("record_every", record_every, 1),
+        ("scout", scout, 1),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ScenarioError(f"CMA-ES {name} must be an integer >= {least}, got {value!r}")
+    if population is not None and (
+        isinstance(population, bool) or not isinstance(population, int) or population < 2
+    ):
+        raise ScenarioError(f"CMA-ES population must be an integer >= 2, got {population!r}")
+    if not (isinstance(sigma, (int, float)) and 0.0 < sigma <= 1.0):
+        raise ScenarioError(f"CMA-ES sigma must be in (0, 1] (box units), got {sigma!r}")
+    if not 0.0 <= penalty_fraction < 1.0:
+        raise ScenarioError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
+    lower, upper = checked_bounds(objective)
+    span = upper - lower
+    rng = np.random.default_rng(seed)
+    archive = CandidateArchive(lower.size, keep, penalty_fraction)
+    lam = population or 4 + int(3 * math.log(lower.size))
+    start = time.perf_counter()
+    history: list = []
+    pending: list[tuple[np.ndarray, Evaluation]] = []
+
+    def flush() -> None:
+        """Archive and record the batches evaluated since the last record."""
+        if not pending:
+            return
+        x = np.concatenate([p[0] for p in pending])
+        evaluation = Evaluation(
+            *(np.concatenate([getattr(p[1], f) for p in pending]) for f in FIELDS)
+        )
+        pending.clear()
+        archive.add(x, evaluation)
+        record = batch_record(len(history), evaluation, archive, done, time.perf_counter() - start)
+        history.append(record)
+        if on_generation is not None:
+            on_generation(record)
+
+    done = 0
+    cancelled = False
+    strategy: _Strategy | None = None  # None: the next batch scouts for a new run's mean
+    while done < evaluations:
+        if should_stop is not None and should_stop():
+            cancelled = True
+            break
+        if strategy is None:
+            z = rng.random((min(scout, evaluations - done), lower.size))
+        else:
+            z = strategy.ask(rng)[: evaluations - done]
+        x = np.clip(lower + span * reflect(z), lower, upper)
+        evaluation = checked_evaluation(objective.evaluate(x), len(x))
+        done += len(x)
+        pending.append((x, evaluation))
+        if sum(len(p[0]) for p in pending) >= record_every:
+            flush()
+        keys = _batch_keys(evaluation, penalty_fraction)
+        if strategy is None:  # a run starts at the best scout (random if none is valid)
+            best = int(np.argmin(keys))
+            mean = z[best] if np.isfinite(keys[best]) else rng.random(lower.size)
+            strategy = _Strategy(mean, float(sigma), lam)
+            continue
+        if len(x) < strategy.lam:
+            break
+        strategy.tell(z, keys)
+        if strategy.done():  # IPOP: the next run has twice the population
+            strategy, lam = None, 2 * strategy.lam
+    flush()
+    candidates = archive.ranked()
+    return OptimizerResult(
+        best=candidates[0] if candidates else None,
+        candidates=candidates,
+        history=history,
+        evaluations=done,
+        cancelled=cancelled,
+        elapsed_s=time.perf_counter() - start,
+    )
+
+
+__all__ = ["reflect", "run_cmaes"]

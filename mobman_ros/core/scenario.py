@@ -30,6 +30,7 @@ MAX_DURATION_S = 1e6  # s
 MAX_OUTPUT_SAMPLES = 100_000  # duration / output_dt
 MIN_TIME_STEP_S = 1e-9  # between path stamps (the resolution of ROS time)
 MERGE_DISTANCE_M = 1e-9  # consecutive untimed waypoints closer than this are one point
+MAX_WAYPOINTS = 1000  # the path spline is solved densely: O(K^2) memory, O(K^3) time
 
 
 @dataclass(frozen=True)
@@ -129,6 +130,11 @@ class Scenario:
             points = points[keep]
             if points.shape[0] == 1:
                 points = np.vstack((points, points))
+        if points.shape[0] > MAX_WAYPOINTS:
+            raise ScenarioError(
+                f"path has {points.shape[0]} waypoints; expected at most {MAX_WAYPOINTS} "
+                "(thin the path)"
+            )
         object.__setattr__(self, "waypoints", points)
         object.__setattr__(self, "times", times)
         for name in ("goal_heading", "goal_shoulder"):

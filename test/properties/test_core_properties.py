@@ -628,3 +628,13 @@ def test_the_independent_footprint_check_catches_an_obstacle_on_the_path():
     square = middle + 0.1 * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
     with pytest.raises(AssertionError):
         check_plan_independently(plan, problem.q0, scenario.with_changes(obstacles=(square,)))
+
+
+@pytest.mark.parametrize("timed", [False, True])
+def test_a_path_of_ten_thousand_poses_is_refused_before_any_work(timed):
+    # Found by the node fuzz: the path spline is solved densely, so 10k waypoints asked for
+    # two 800 MB matrices and minutes of the planning thread (fixed in core/scenario.py).
+    points = np.linspace(PAPER_LINE[0], PAPER_LINE[1], 10_000)
+    times = np.linspace(0.0, 5.0, 10_000) if timed else None
+    with pytest.raises(PlanningInputError, match="10000 waypoints; expected at most"):
+        Scenario(points, times=times, start=PAPER_START)

@@ -352,6 +352,15 @@ def planned_path_msg(plan: Plan, stamp_ns: int, frame_id: str) -> Path:
     return msg
 
 
+def restamp(msg: JointTrajectory | MultiDOFJointTrajectory | Path, stamp_ns: int) -> None:
+    """Set a plan message's stamp in place; a Path's pose stamps move with it."""
+    shift = stamp_ns - time_ns(msg.header.stamp)
+    msg.header.stamp = time_msg(stamp_ns)
+    if isinstance(msg, Path):
+        for pose in msg.poses:
+            pose.header.stamp = time_msg(time_ns(pose.header.stamp) + shift)
+
+
 # -- trajectories -> arrays ----------------------------------------------------------------
 
 

@@ -46,6 +46,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
+from mobman_ros.core import kernels
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.handover import scenario_from_state
 from mobman_ros.core.optimizers.base import GenerationRecord
@@ -171,7 +172,9 @@ class PlannerNode(Node):
         )
         self.create_service(Trigger, "~/replan", self._guard(self._on_replan), callback_group=group)
         self.create_service(Trigger, "~/cancel", self._guard(self._on_cancel), callback_group=group)
-        self._worker = LatestRequestWorker(self._plan_request, self._on_worker_error)
+        self._worker = LatestRequestWorker(
+            self._plan_request, self._on_worker_error, warm_up=self._warm_up
+        )
         self.create_timer(HEARTBEAT_PERIOD_S, self._guard(self._heartbeat), callback_group=group)
         if self._settings.static_obstacles:
             self._publish_markers(self._timeline.last)
@@ -351,6 +354,12 @@ class PlannerNode(Node):
             return
         self._fail(request, f"no plan ready before the handover in {attempts} attempt(s)")
 
+    def _warm_up(self) -> None:
+        """Compile or load the core's kernels before the first request needs them."""
+        started = time.perf_counter()
+        kernels.warm_up()
+        self.get_logger().info(f"planning kernels ready in {time.perf_counter() - started:.2f} s")
+
     def _choose_start(
         self,
         path: PathRequest,
@@ -443,6 +452,12 @@ class PlannerNode(Node):
         assert plan is not None
         robot, frame = start.scenario.robot, settings.frame_id
         wheel_motion = cv.wheel_motion(plan, robot, start.wheel_angles)
+        messages = (  # built first, stamped just before publishing
+            (self._base_pub, cv.base_trajectory_msg(plan, 0, frame)),
+            (self._path_pub, cv.planned_path_msg(plan, 0, frame)),
+            (self._arm_pub, cv.arm_trajectory_msg(plan, 0, frame)),
+            (self._wheel_pub, cv.wheel_trajectory_msg(plan, robot, 0, frame, start.wheel_angles)),
+        )
         with self._worker.lock:
             if not self._worker.is_current(request.id):
                 self._stopped(request)
@@ -450,17 +465,12 @@ class PlannerNode(Node):
             stamp = start.handover_ns
             if stamp is None:
                 stamp = self._now_ns() + int(settings.start_lead * NS)
-            base = cv.base_trajectory_msg(plan, stamp, frame)
-            path = cv.planned_path_msg(plan, stamp, frame)
-            arm = cv.arm_trajectory_msg(plan, stamp, frame)
-            wheels = cv.wheel_trajectory_msg(plan, robot, stamp, frame, start.wheel_angles)
             record = PublishedPlan(stamp, plan, *wheel_motion)
             with self._lock:
                 self._timeline.add(record)
-            self._base_pub.publish(base)
-            self._path_pub.publish(path)
-            self._arm_pub.publish(arm)
-            self._wheel_pub.publish(wheels)
+            for publisher, msg in messages:
+                cv.restamp(msg, stamp)
+                publisher.publish(msg)
         self._publish_markers(record)
         metrics = plan.metrics
         name = cv.stamp_text(stamp)

@@ -32,10 +32,16 @@ class LatestRequestWorker:
     """Runs ``handler(request, should_stop)`` in a daemon thread for the latest request."""
 
     def __init__(
-        self, handler: Handler, on_error: ErrorHandler | None = None, name: str = "planning"
+        self,
+        handler: Handler,
+        on_error: ErrorHandler | None = None,
+        name: str = "planning",
+        warm_up: Callable[[], None] | None = None,
     ) -> None:
         """``on_error(request, exc)`` gets any exception the handler raises (default: none
-        is expected; the traceback is printed); the thread keeps serving."""
+        is expected; the traceback is printed); the thread keeps serving. ``warm_up`` runs
+        first in the thread (requests submitted meanwhile wait)."""
+        self._warm_up = warm_up
         self.lock = threading.RLock()
         self._handler = handler
         self._on_error = on_error or (lambda _r, _e: traceback.print_exc())
@@ -98,6 +104,11 @@ class LatestRequestWorker:
         self._thread.join(timeout)
 
     def _loop(self) -> None:
+        if self._warm_up is not None:
+            try:
+                self._warm_up()
+            except Exception:  # noqa: BLE001 - a failed warm-up only costs time later
+                traceback.print_exc()
         while True:
             self._wake.wait()
             with self.lock:

@@ -329,3 +329,14 @@ def test_markers_outline_footprints_obstacles_and_arm(paper):
     assert arm.points[-1].z == pytest.approx(1.0, abs=1e-6)
     deleted = cv.deleted_markers({("plan_arm", 0), ("gone", 3)}, markers, "map", STAMP)
     assert [(m.ns, m.id, m.action) for m in deleted] == [("gone", 3, 2)]
+
+
+def test_restamping_moves_the_path_poses_with_the_plan(paper):
+    scenario, plan = paper
+    path = cv.planned_path_msg(plan, 0, "map")
+    arm = cv.arm_trajectory_msg(plan, 0, "map")
+    for msg in (path, arm):
+        cv.restamp(msg, STAMP)
+        assert cv.time_ns(msg.header.stamp) == STAMP
+    expected = cv.planned_path_msg(plan, STAMP, "map")
+    assert [p.header.stamp for p in path.poses] == [p.header.stamp for p in expected.poses]

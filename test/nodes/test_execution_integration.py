@@ -110,12 +110,13 @@ def test_a_path_during_execution_hands_over_without_a_jump(graph):
     assert first["start"] == "robot state"
     robot_event(graph, "executing", first["plan"])
     first_stamp = cv.time_ns(first_parts["arm_trajectory"].header.stamp)
-    time.sleep(max(0.0, (first_stamp + int(1.5 * NS) - time.time_ns()) / NS))
+    time.sleep(max(0.0, (first_stamp + NS - time.time_ns()) / NS))
     second, second_parts = plan_now(graph, [[0.5, 0.5, 1.2]])
     assert second["start"] == "handover"
     second_stamp = cv.time_ns(second_parts["arm_trajectory"].header.stamp)
     elapsed = (second_stamp - first_stamp) / NS
-    assert 1.5 < elapsed < 4.0
+    # t_h = request + handover_delay (1 s), or twice that after a retry when planning was slow
+    assert 1.0 < elapsed < float(first["duration_s"]) - 0.5
 
     # the new plan starts at the running plan's state at its stamp, in motion
     t, q, qd, qdd = motion(first_parts)
@@ -154,10 +155,26 @@ def test_a_path_during_execution_hands_over_without_a_jump(graph):
     assert len(joints) > 100 and len(odom) > 100
     assert any(abs(cv.time_ns(m.header.stamp) - second_stamp) < NS // 20 for m in joints)
     joint_peak = np.concatenate((peak[3:], wheel_peak))
-    check_continuity(
-        [(stamp_s(m), np.array(m.position), np.array(m.velocity)) for m in joints], joint_peak
-    )
+    check_continuity([(stamp_s(m), *joint_state(m)) for m in joints], joint_peak)
     check_continuity([(stamp_s(m), *odom_state(m)) for m in odom], peak[:3], angles=(2,))
+
+    # and it starts where the robot really was: its last reports before the handover,
+    # carried forward by their velocities, agree with the plan's first point
+    pose, rates = state_before(odom, second_stamp, odom_state)
+    arm, arm_rates = state_before(joints, second_stamp, joint_state)
+    np.testing.assert_allclose(pose, q2[0, :3], atol=2e-3)
+    np.testing.assert_allclose(arm[:3], q2[0, 3:], atol=2e-3)
+    np.testing.assert_allclose(np.r_[rates, arm_rates[:3]], qd2[0], atol=0.1)  # one tick of change
+
+
+def state_before(messages, stamp_ns, state):
+    before = [m for m in messages if cv.time_ns(m.header.stamp) <= stamp_ns][-1]
+    position, velocity = state(before)
+    return position + velocity * (stamp_ns - cv.time_ns(before.header.stamp)) / NS, velocity
+
+
+def joint_state(msg) -> tuple[np.ndarray, np.ndarray]:
+    return np.array(msg.position), np.array(msg.velocity)
 
 
 def test_the_robot_refuses_bad_trajectories_and_keeps_its_state(graph, config_dir):

@@ -225,3 +225,21 @@ def test_a_failing_callback_is_logged_and_a_service_answers_unsuccessfully():
     assert response.success is False and "RuntimeError('broken')" in response.message
     assert len(logger.errors) == 2 and "on_message failed: KeyError('x')" in logger.errors[0]
     assert guarded(lambda a, b: b, logger)(1, 2) == 2  # results pass through
+
+
+def test_the_warm_up_runs_before_the_first_request():
+    order = []
+    release = threading.Event()
+
+    def warm_up():
+        release.wait(5)
+        order.append("warm-up")
+
+    worker = LatestRequestWorker(lambda r, s: order.append(r.id), warm_up=warm_up)
+    try:
+        worker.submit("ee_path", None)  # waits for the warm-up
+        release.set()
+        assert wait_until(lambda: len(order) == 2)
+        assert order == ["warm-up", 1]
+    finally:
+        worker.stop()

@@ -5,8 +5,8 @@ Every method drives the same :class:`~mobman_ros.core.problem.PlanningProblem` t
 and within the torque bounds: a plan one would execute). Methods:
 
 * ``genetic``: the paper's GA (section 4; population 50, 40 generations = 2,000);
-* ``core_cmaes``: the project's CMA-ES (core/optimizers/cmaes.py: IPOP restarts, each run
-  from the best of 100 uniform scouts);
+* ``bench_cmaes``: the bench's own CMA-ES (bench/cmaes.py: IPOP restarts, each run from
+  the best of 100 uniform scouts, sigma0 = 0.15 of the box);
 * ``cmaes``: CMA-ES from the ``cma`` package, library defaults (population 8 in 4-D,
   sigma0 = 0.3 of the box), bounded by its ``BoundTransform`` in coordinates scaled to
   the box, restarted with a doubled population while budget remains (IPOP);
@@ -15,6 +15,12 @@ and within the torque bounds: a plan one would execute). Methods:
   on the same 40-bit genome (eq 40's decoding), fitness evaluated batch-wise through
   ``toolbox.map``;
 * ``random``: uniform random search (core/optimizers/random_search.py).
+
+Two figures per run: the best feasible via-point cost (what every optimizer minimises),
+and the best *publishable* cost: the cheapest evaluated individual whose finely sampled
+plan passes the planner's checks (what ``plan_scenario`` would publish; see
+:meth:`Recorder.publishable`). They differ where the cheapest individuals lean on eq-41
+regenerations.
 
 CMA-ES and DEAP minimise the GA's ranking key (optimizers/base.py ``penalised_cost``: the
 cost, plus ``f_p = f_max / 20`` of the batch when a torque bound breaks, worst when
@@ -36,16 +42,18 @@ from pathlib import Path
 
 import numpy as np
 
-from mobman_ros.core.optimizers.base import Evaluation, cost_ceiling, penalised_cost
-from mobman_ros.core.optimizers.cmaes import run_cmaes
+from bench.cmaes import run_cmaes
+from mobman_ros.core.invariants import plan_violations
+from mobman_ros.core.optimizers.base import Candidate, Evaluation, cost_ceiling, penalised_cost
 from mobman_ros.core.optimizers.genetic import decode, run_genetic
 from mobman_ros.core.optimizers.random_search import run_random_search
+from mobman_ros.core.planner import build_plan
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
 
 WORST = 1e30  # the key of an invalid individual for optimizers that need finite values
 PENALTY_FRACTION = 0.05  # eq 42: f_p = f_max / 20, as the GA's default
-VERSION = 1  # bump when a method changes: invalidates the best-known cache
+VERSION = 4  # bump when a method changes: invalidates the best-known cache
 
 
 class BudgetSpent(Exception):
@@ -62,6 +70,7 @@ class Recorder:
         self.count = 0
         self.best = math.inf
         self.best_x: np.ndarray | None = None
+        self._records: list[tuple[np.ndarray, ...]] = []
 
     @property
     def remaining(self) -> int:
@@ -76,7 +85,30 @@ class Recorder:
             i = int(np.argmin(np.where(feasible, out.cost, np.inf)))
             if out.cost[i] < self.best:
                 self.best, self.best_x = float(out.cost[i]), x[i].copy()
+        self._records.append((x, out.cost, feasible, out.repaired))
         return out
+
+    def publishable(self, tries: int = 20) -> float:
+        """Cost of the cheapest evaluated individual whose sampled plan passes the planner's
+        checks (MODEL.md invariants, as plan_scenario requires before publishing).
+
+        Checked in order of cost: the ``tries`` cheapest feasible individuals and the
+        ``tries`` cheapest among those without eq-41 regenerations (the planner's own
+        checking order prefers those: regenerated via-points make the sampled joints
+        wiggle, which the derivative checks reject). inf when none passes.
+        """
+        if not self._records:
+            return math.inf
+        x, cost, feasible, repaired = (np.concatenate(a) for a in zip(*self._records, strict=True))
+        order = np.flatnonzero(feasible)
+        order = order[np.argsort(cost[order], kind="stable")]
+        _, first = np.unique(x[order], axis=0, return_index=True)
+        order = order[np.sort(first)]
+        chosen = np.concatenate((order[:tries], order[repaired[order] == 0][:tries]))
+        for i in sorted(set(chosen.tolist()), key=lambda i: (cost[i], i)):
+            if _passes(self.problem, x[i], float(cost[i])):
+                return float(cost[i])
+        return math.inf
 
     def keys(self, x: np.ndarray) -> np.ndarray:
         """The ranking key (P,) of x: penalised cost, WORST when invalid."""
@@ -85,6 +117,20 @@ class Recorder:
         penalty = PENALTY_FRACTION * f_max if math.isfinite(f_max) else 0.0
         key = penalised_cost(out.cost, out.valid, out.torque_ok, penalty)
         return np.where(np.isfinite(key), key, WORST)
+
+
+def _passes(problem: PlanningProblem, x: np.ndarray, cost: float) -> bool:
+    """Whether plan_scenario would publish the plan of x (sampled checks all pass)."""
+    plan = build_plan(problem, Candidate(x=x, cost=cost, torque_ok=True), [])
+    scenario = problem.scenario
+    problems = plan_violations(
+        plan,
+        problem.robot,
+        problem.q0,
+        problem.obstacles,
+        np.asarray(scenario.start_ee_velocity),
+    )
+    return bool(plan.metrics["feasible"]) and not problems
 
 
 def run_paper_ga(recorder: Recorder, scenario: Scenario, seed: int) -> None:
@@ -125,7 +171,7 @@ def run_cma_package(recorder: Recorder, scenario: Scenario, seed: int) -> None:
         restart += 1
 
 
-def run_core_cmaes(recorder: Recorder, scenario: Scenario, seed: int) -> None:
+def run_bench_cmaes(recorder: Recorder, scenario: Scenario, seed: int) -> None:
     run_cmaes(recorder, evaluations=recorder.budget, seed=seed)
 
 
@@ -174,7 +220,7 @@ def run_deap(recorder: Recorder, scenario: Scenario, seed: int) -> None:
 
 METHODS: dict[str, Callable[[Recorder, Scenario, int], None]] = {
     "genetic": run_paper_ga,
-    "core_cmaes": run_core_cmaes,
+    "bench_cmaes": run_bench_cmaes,
     "cmaes": run_cma_package,
     "deap": run_deap,
     "random": run_random,
@@ -199,10 +245,12 @@ def run(method: str, scenario: Scenario, budget: int, seed: int) -> dict[str, fl
     recorder = Recorder(PlanningProblem(scenario), budget)
     start = time.perf_counter()
     METHODS[method](recorder, scenario, seed)
+    seconds = time.perf_counter() - start
     return {
         "best": recorder.best,
+        "publishable": recorder.publishable(),
         "evaluations": recorder.count,
-        "seconds": time.perf_counter() - start,
+        "seconds": seconds,
     }
 
 
@@ -234,20 +282,31 @@ def compare(
     for scenario in scenarios:
         long = best_known(scenario, long_budget, methods, cache)
         results = {m: [run(m, scenario, budget, seed) for seed in range(seeds)] for m in methods}
-        candidates = [r["best"] for r in long["runs"].values()]
-        candidates += [r["best"] for rs in results.values() for r in rs]
-        known = min(candidates)
+        known = {
+            kind: min(
+                [r[kind] for r in long["runs"].values()]
+                + [r[kind] for rs in results.values() for r in rs]
+            )
+            for kind in ("best", "publishable")
+        }
         rows = {}
         for method, runs in results.items():
-            best = [r["best"] for r in runs]
-            rows[method] = {
-                "median_best": statistics.median(best),
-                "worst_best": max(best),
-                "within_1pct": sum(b <= known * 1.01 + 1e-12 for b in best) / len(best),
-                "feasible_share": sum(math.isfinite(b) for b in best) / len(best),
-                "seconds_median": statistics.median(r["seconds"] for r in runs),
-                "evaluations": runs[0]["evaluations"],
-                "long_run_best": long["runs"][method]["best"],
-            }
-        out[scenario.name] = {"best_known": known, "long_budget": long_budget, "methods": rows}
+            row: dict[str, float] = {}
+            for kind, name in (("best", "best"), ("publishable", "publishable")):
+                values = [r[kind] for r in runs]
+                row[f"median_{name}"] = statistics.median(values)
+                row[f"worst_{name}"] = max(values)
+                row[f"within_1pct_{name}"] = sum(
+                    v <= known[kind] * 1.01 + 1e-12 for v in values
+                ) / len(values)
+                row[f"long_run_{name}"] = long["runs"][method][kind]
+            row["seconds_median"] = statistics.median(r["seconds"] for r in runs)
+            row["evaluations"] = runs[0]["evaluations"]
+            rows[method] = row
+        out[scenario.name] = {
+            "best_known": known["best"],
+            "best_known_publishable": known["publishable"],
+            "long_budget": long_budget,
+            "methods": rows,
+        }
     return out

@@ -143,22 +143,31 @@ def _dynamics(row: dict) -> list[str]:
 def _quality(q: dict) -> list[str]:
     methods = q["methods"]
     lines = [
-        f"### 4. Solution quality at {q['budget']} evaluations, {q['seeds']} seeds "
-        "(best feasible cost of eq 21: valid and within the torque bounds; lower is better)",
+        f"### 4. Solution quality at {q['budget']} evaluations, {q['seeds']} seeds",
         "",
-        "| scenario | best known | method | median best | worst best | within 1% "
-        "| time per run |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "Cost of eq 21 (lower is better). *Via-points*: the best valid, torque-abiding "
+        "individual, the figure every optimizer minimises. *Publishable*: the cheapest one "
+        "whose finely sampled plan passes the planner's checks (what plan_scenario would "
+        "publish). Within 1%: share of seeds within 1% of the best known.",
+        "",
+        "| scenario | method | via-points: median | worst | within 1% "
+        "| publishable: median | worst | within 1% | time per run |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, block in q.items():
         if not isinstance(block, dict) or "methods" not in block:
             continue
-        for i, method in enumerate(methods):
+        lines.append(
+            f"| {name} | best known | {_cost(block['best_known'])} | | "
+            f"| {_cost(block['best_known_publishable'])} | | | |"
+        )
+        for method in methods:
             r = block["methods"][method]
-            lead = f"| {name} | {_cost(block['best_known'])} " if i == 0 else "| | "
             lines.append(
-                f"{lead}| {method} | {_cost(r['median_best'])} | {_cost(r['worst_best'])} "
-                f"| {r['within_1pct']:.0%} | {_s(r['seconds_median'])} |"
+                f"| | {method} | {_cost(r['median_best'])} | {_cost(r['worst_best'])} "
+                f"| {r['within_1pct_best']:.0%} | {_cost(r['median_publishable'])} "
+                f"| {_cost(r['worst_publishable'])} | {r['within_1pct_publishable']:.0%} "
+                f"| {_s(r['seconds_median'])} |"
             )
     long_budget = next(
         (b["long_budget"] for b in q.values() if isinstance(b, dict) and "long_budget" in b), 0

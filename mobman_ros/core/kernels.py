@@ -17,8 +17,12 @@ with the C library: 1 ulp at most.
 numba is optional: without it :data:`AVAILABLE` is False, the functions below are plain
 Python (correct, slow) and the core uses its numpy path. :data:`ENABLED` (False when the
 environment sets ``MOBMAN_ROS_KERNELS=0``) is what the problem consults on every call.
-Compiled code is cached next to this module (``cache=True``), so only the first process
-after an install pays the compilation (a few seconds); :func:`warm_up` does it on demand.
+Compiled code is cached next to this module (``cache=True``; numba falls back to a user
+cache directory, or ``NUMBA_CACHE_DIR``, where the package is read-only), so only the first
+process after an install pays the compilation (about 10 s here); later processes pay the
+numba import and the cache load once (about 0.6 s here). :func:`warm_up` does either on
+demand, e.g. when a node starts. The kernels release the GIL (``nogil``), so a planning
+worker thread does not stall an executor thread.
 
 Units and frames as in the rest of the core: ``map`` frame, metres, radians, seconds.
 """

@@ -61,8 +61,11 @@ def test_quality_row(quick):
     for method, row in block["methods"].items():
         assert row["evaluations"] == 100, method
         assert row["median_best"] >= block["best_known"]
-        assert 0.0 <= row["within_1pct"] <= 1.0
+        assert row["median_publishable"] >= block["best_known_publishable"]
+        assert row["median_publishable"] >= row["median_best"]  # a subset of the feasible
+        assert 0.0 <= row["within_1pct_best"] <= 1.0
     assert math.isfinite(block["best_known"])
+    assert block["best_known_publishable"] >= block["best_known"]
 
 
 def test_node_row_says_when_the_latency_script_is_missing(tmp_path, monkeypatch):

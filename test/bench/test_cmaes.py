@@ -1,4 +1,4 @@
-"""CMA-ES (core/optimizers/cmaes.py) on synthetic objectives and on the paper problem."""
+"""The bench's CMA-ES (bench/cmaes.py) on synthetic objectives and on the paper problem."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bench.cmaes import reflect, run_cmaes
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.optimizers.base import Evaluation
-from mobman_ros.core.optimizers.cmaes import reflect, run_cmaes
 from mobman_ros.core.optimizers.genetic import GeneticSettings, run_genetic
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import load_scenario

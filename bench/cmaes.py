@@ -1,10 +1,18 @@
-"""CMA-ES with restarts (IPOP) over bounded real parameters: an alternative to the paper's GA.
+"""CMA-ES with restarts (IPOP) over bounded real parameters: the bench's own CMA-ES.
 
-At an equal budget of 2,000 evaluations it finds cheaper plans than the GA of section 4
-on all four paper scenarios (``make bench``, row 4); the GA stays the paper-faithful
-default. This is the standard (mu/mu_w, lambda)-CMA-ES of Hansen's tutorial ("The CMA
-Evolution Strategy: A Tutorial", 2016) with its default constants, in coordinates scaled
-to the box ``[lower, upper] -> [0, 1]^D``:
+Written to answer issue 5's "if another optimizer is better, add it": at an equal budget
+of 2,000 evaluations it finds cheaper *via-point* costs than the paper's GA on all four
+paper scenarios, like the ``cma`` package, at a quarter of that package's wall time
+(``make bench``, row 4). It is not a planner option: like the ``cma`` package and DEAP,
+it converges into a region of individuals whose finely sampled plans break the MODEL.md
+invariants (the eq-41 regenerations they lean on make the sampled joints wiggle and the
+sampled platform drift from the via-point solution), so on most seeds none of its best
+candidates is publishable, where the GA's diverse population nearly always is. It stays
+here, next to the comparison that shows it.
+
+This is the standard (mu/mu_w, lambda)-CMA-ES of Hansen's tutorial ("The CMA Evolution
+Strategy: A Tutorial", 2016) with its default constants, in coordinates scaled to the box
+``[lower, upper] -> [0, 1]^D``:
 
 * sampling ``z_k = m + sigma B D n_k``, ``n_k ~ N(0, I)``; the objective sees
   ``lower + (upper - lower) reflect(z_k)``, ``reflect`` folding the line onto [0, 1] (a
@@ -19,7 +27,8 @@ to the box ``[lower, upper] -> [0, 1]^D``:
   stagnates, or the covariance degenerates; then a new run starts (new scouts) with
   twice the population while budget remains (IPOP).
 
-Pure numpy, reproducible by ``seed``; one history record per ``record_every`` evaluations.
+Pure numpy, reproducible by ``seed``, the optimizers' interface (``run(objective, *,
+on_generation, should_stop, keep)``); one history record per ``record_every`` evaluations.
 """
 
 from __future__ import annotations
@@ -148,7 +157,7 @@ def run_cmaes(
     evaluations: int = 2000,
     seed: int = 0,
     population: int | None = None,
-    sigma: float = 0.3,
+    sigma: float = 0.15,
     scout: int = 100,
     record_every: int = 50,
     on_generation: OnGeneration | None = None,
@@ -159,7 +168,9 @@ def run_cmaes(
     """Minimise ``objective`` by CMA-ES with IPOP restarts within ``evaluations``.
 
     population: the first run's lambda (default ``4 + floor(3 ln D)``, 8 for the 4 encoded
-    accelerations); sigma: initial step in box units (0.3 of each range); scout: uniform
+    accelerations); sigma: initial step in box units (0.15 of each range: a run starts at
+    its best scout, already in a good region; chosen among 0.15/0.3 x 50/100 scouts on the
+    paper scenarios, seeds 0-23, and checked on seeds 100-123 and 200-223); scout: uniform
     samples evaluated before each run, whose best is the run's first mean. The last batch
     is cut to the budget. ``should_stop()`` is asked before each batch. The candidate
     archive and the history take the batches ``record_every`` evaluations at a time (one

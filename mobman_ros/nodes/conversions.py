@@ -49,6 +49,7 @@ from visualization_msgs.msg import Marker
 from mobman_ros.core.errors import PolygonError, ScenarioError
 from mobman_ros.core.geometry import footprint_corners, validate_polygon
 from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.core.optimizers.base import GenerationRecord
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 
@@ -605,6 +606,22 @@ def diagnostic_status(
     return DiagnosticStatus(
         level=LEVELS[level], name=name, message=message, hardware_id=hardware_id, values=pairs
     )
+
+
+def history_values(history: Sequence[GenerationRecord]) -> dict[str, str]:
+    """The whole per-generation cost history for an outcome status (progress statuses are
+    throttled): ``history_best_cost``, ``history_mean_cost``, ``history_best_so_far`` as
+    ``"[c0, c1, ...]"`` (6 significant digits, ``nan`` for a generation with no valid
+    individual)."""
+    fields = {
+        "history_best_cost": "best_cost",
+        "history_mean_cost": "mean_cost",
+        "history_best_so_far": "best_so_far",
+    }
+    return {
+        key: "[" + ", ".join(f"{getattr(r, name):.6g}" for r in history) + "]"
+        for key, name in fields.items()
+    }
 
 
 def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:

@@ -492,6 +492,8 @@ class PlannerNode(Node):
                 "evaluations": result.optimizer.evaluations,
                 "wall_time_s": result.wall_time_s,
                 "obstacles": len(start.scenario.obstacles),
+                "via_points": start.scenario.via_points,
+                **cv.history_values(result.optimizer.history),
             },
         )
         self.get_logger().info(

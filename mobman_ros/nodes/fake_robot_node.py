@@ -38,7 +38,7 @@ from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot
 NODE_NAME = "mobman_fake_robot"
 STATUS_NAME = f"{NODE_NAME}: execution"
 STATUS_PERIOD_S = 0.5
-KEEP_STAMPS = 8  # trajectory parts kept while waiting for the rest of their plan
+KEEP_STAMPS = 8  # stamps whose parts are kept (the latest received) while the plan completes
 
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
@@ -162,7 +162,7 @@ class FakeRobotNode(Node):
             except PlanningInputError as exc:
                 self._emit(Event("ERROR", "refused", f"refused plan {name}: {exc}", {"plan": name}))
             self._flush_events()
-        for old in sorted(self._parts)[:-KEEP_STAMPS]:
+        for old in list(self._parts)[:-KEEP_STAMPS]:  # the first received go first
             del self._parts[old]
         self._started = {s for s in self._started if s in self._parts}
 

@@ -12,6 +12,7 @@ in the world frame ``map``. Actuators: ``[right_wheel, left_wheel, yaw, shoulder
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -118,25 +119,11 @@ class RobotParams:
         """``w_m`` of eq 21: the largest ``w = |l5 l6 sin(theta6) rho|`` the bounds allow.
 
         Found on a dense grid of (shoulder, elbow) inside the bounds, then refined
-        locally; yaw does not enter ``w``.
+        locally; yaw does not enter ``w``. Cached per (lengths, bounds).
         """
-        l5, l6 = self.upper_arm_length, self.forearm_length
-        (s_lo, s_hi), (e_lo, e_hi) = self.shoulder_limits, self.elbow_limits
-
-        def best_on(s_grid: np.ndarray, e_grid: np.ndarray) -> tuple[float, float, float]:
-            s, e = np.meshgrid(s_grid, e_grid, indexing="ij")
-            rho = l5 * np.cos(s) + l6 * np.cos(s + e)
-            w = np.abs(l5 * l6 * np.sin(e) * rho)
-            k = np.unravel_index(np.argmax(w), w.shape)
-            return float(w[k]), float(s[k]), float(e[k])
-
-        w, s0, e0 = best_on(np.linspace(s_lo, s_hi, 401), np.linspace(e_lo, e_hi, 401))
-        ds, de = (s_hi - s_lo) / 400, (e_hi - e_lo) / 400
-        w, _, _ = best_on(
-            np.linspace(max(s_lo, s0 - ds), min(s_hi, s0 + ds), 201),
-            np.linspace(max(e_lo, e0 - de), min(e_hi, e0 + de), 201),
+        return _max_manipulability(
+            self.upper_arm_length, self.forearm_length, self.shoulder_limits, self.elbow_limits
         )
-        return w
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON form (lists for tuples), the inverse of :meth:`from_dict`."""
@@ -165,6 +152,28 @@ class RobotParams:
             else:
                 kwargs[name] = _float(f"robot.{name}", value)
         return cls(**kwargs)
+
+
+@functools.lru_cache(maxsize=64)
+def _max_manipulability(
+    l5: float, l6: float, shoulder: tuple[float, float], elbow: tuple[float, float]
+) -> float:
+    (s_lo, s_hi), (e_lo, e_hi) = shoulder, elbow
+
+    def best_on(s_grid: np.ndarray, e_grid: np.ndarray) -> tuple[float, float, float]:
+        s, e = np.meshgrid(s_grid, e_grid, indexing="ij")
+        rho = l5 * np.cos(s) + l6 * np.cos(s + e)
+        w = np.abs(l5 * l6 * np.sin(e) * rho)
+        k = np.unravel_index(np.argmax(w), w.shape)
+        return float(w[k]), float(s[k]), float(e[k])
+
+    w, s0, e0 = best_on(np.linspace(s_lo, s_hi, 401), np.linspace(e_lo, e_hi, 401))
+    ds, de = (s_hi - s_lo) / 400, (e_hi - e_lo) / 400
+    w, _, _ = best_on(
+        np.linspace(max(s_lo, s0 - ds), min(s_hi, s0 + ds), 201),
+        np.linspace(max(e_lo, e0 - de), min(e_hi, e0 + de), 201),
+    )
+    return w
 
 
 def _float(name: str, value: Any) -> float:

@@ -192,21 +192,25 @@ class CandidateArchive:
         )
         return self.penalty_fraction * ceiling
 
-    def ranked(self) -> list[Candidate]:
-        """Up to ``keep`` candidates, best first under the ranking rule."""
+    def _ranking(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """All kept rows: parameters, costs, torque flags and ranking keys."""
         xs = np.concatenate([self._x[True], self._x[False]])
         cs = np.concatenate([self._cost[True], self._cost[False]])
         ok = np.concatenate(
             [np.ones(len(self._cost[True]), bool), np.zeros(len(self._cost[False]), bool)]
         )
-        key = penalised_cost(cs, np.ones(len(cs), bool), ok, self.torque_penalty)
+        return xs, cs, ok, penalised_cost(cs, np.ones(len(cs), bool), ok, self.torque_penalty)
+
+    def ranked(self) -> list[Candidate]:
+        """Up to ``keep`` candidates, best first under the ranking rule."""
+        xs, cs, ok, key = self._ranking()
         order = np.argsort(key, kind="stable")[: self.keep]
         return [Candidate(x=xs[i].copy(), cost=float(cs[i]), torque_ok=bool(ok[i])) for i in order]
 
     def best_cost(self) -> float:
-        """Cost of the current best candidate, nan if none."""
-        ranked = self.ranked()
-        return ranked[0].cost if ranked else math.nan
+        """Cost of the current best candidate, nan if none (the first of :meth:`ranked`)."""
+        _, cs, _, key = self._ranking()
+        return float(cs[np.argmin(key)]) if cs.size else math.nan
 
 
 def checked_bounds(objective: Objective) -> tuple[np.ndarray, np.ndarray]:

@@ -373,3 +373,14 @@ def test_registry():
     assert OPTIMIZERS == {"genetic": run_genetic, "random": run_random_search}
     result = OPTIMIZERS["random"](ShiftedQuadratic(), evaluations=60)
     assert result.evaluations == 60
+
+
+def test_archive_row_dedupe_equals_numpy_unique():
+    """The archive's fast distinct-row index is numpy's unique(axis=0) first occurrences."""
+    from mobman_ros.core.optimizers.base import _first_of_each_row
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        rows = rng.integers(0, 3, (int(rng.integers(1, 80)), 4)).astype(float)
+        expected = np.unique(rows, axis=0, return_index=True)[1]
+        assert np.array_equal(_first_of_each_row(rows), expected)

@@ -178,7 +178,7 @@ class CandidateArchive:
                 continue
             xs = np.concatenate([self._x[ok], x[rows]])
             cs = np.concatenate([self._cost[ok], cost[rows]])
-            _, first = np.unique(xs, axis=0, return_index=True)
+            first = _first_of_each_row(xs)
             order = first[np.argsort(cs[first], kind="stable")][: self.keep]
             self._x[ok], self._cost[ok] = xs[order], cs[order]
 
@@ -211,6 +211,16 @@ class CandidateArchive:
         """Cost of the current best candidate, nan if none (the first of :meth:`ranked`)."""
         _, cs, _, key = self._ranking()
         return float(cs[np.argmin(key)]) if cs.size else math.nan
+
+
+def _first_of_each_row(xs: np.ndarray) -> np.ndarray:
+    """Index of the first occurrence of each distinct row of ``xs`` (N, D), in lexicographic
+    row order: ``np.unique(xs, axis=0, return_index=True)[1]``, several times faster."""
+    order = np.lexsort(xs.T[::-1])
+    rows = xs[order]
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = np.any(rows[1:] != rows[:-1], axis=1)
+    return order[first]
 
 
 def checked_bounds(objective: Objective) -> tuple[np.ndarray, np.ndarray]:

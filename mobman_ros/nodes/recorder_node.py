@@ -63,6 +63,10 @@ DEFAULT_TOPICS = (
 )
 GRAPH_POLL_PERIOD_S = 0.1  # as rosbag2's default topic polling interval
 MIN_SUBSCRIPTION_DEPTH = 100  # room for bursts while the executor is busy
+# History depth is not discovered over DDS: a publisher in another process shows depth 0.
+# For those the queue holds a burst of 10,000 messages in a second with room to spare (a
+# KEEP_LAST reader that the callback cannot keep up with drops the oldest samples).
+UNKNOWN_DEPTH_QUEUE = 20_000
 
 
 @dataclass(frozen=True)
@@ -99,7 +103,9 @@ def subscription_qos(publishers: list[QoSProfile]) -> QoSProfile:
     all_reliable = bool(publishers) and all(
         p.reliability == ReliabilityPolicy.RELIABLE for p in publishers
     )
-    depth = max([MIN_SUBSCRIPTION_DEPTH, *(int(p.depth) for p in publishers)])
+    depths = [int(p.depth) for p in publishers]
+    floor = UNKNOWN_DEPTH_QUEUE if any(d <= 0 for d in depths) else MIN_SUBSCRIPTION_DEPTH
+    depth = max([floor, *depths])
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,

@@ -131,6 +131,12 @@ def clean_fastdds_shm() -> None:
 
 
 @pytest.fixture
+def clean_shm() -> Callable[[], None]:
+    """:func:`clean_fastdds_shm`, for tests that SIGKILL a node."""
+    return clean_fastdds_shm
+
+
+@pytest.fixture
 def start_node(make_ros_env, repo_root) -> Iterator[Callable[..., NodeProcess]]:
     """Factory ``start_node(module, ros_args, env=None) -> NodeProcess``; a fresh domain per
     call unless ``env`` (another node's ``.env``) is given."""

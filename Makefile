@@ -53,7 +53,12 @@ bench: $(STAMP)
 
 # -m stress overrides the default "-m 'not stress'" in pyproject.toml; exit 5 = none collected yet.
 stress: $(STAMP)
-	$(PY) -m pytest -q -m stress test/ || [ $$? -eq 5 ]
+	rm -rf runs/stress
+	status=0; \
+	$(PY) -m pytest -q -m stress test/ || status=$$?; \
+	MOBMAN_PROPERTY_PROFILE=thorough $(PY) -m pytest -q test/properties || status=$$?; \
+	$(PY) test/stress/report.py runs/stress; \
+	[ $$status -eq 0 ] || [ $$status -eq 5 ]
 
 # Keeps $(VENV): other work in this tree uses it. `rm -rf .venv` to rebuild it from scratch.
 clean:

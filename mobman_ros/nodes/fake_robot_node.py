@@ -13,15 +13,11 @@ planned_path) is the tracking reference. The motion itself is
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
-import rclpy
-import rclpy.logging
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -33,6 +29,7 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.execution import Event, ExecutablePlan, PathReference, PlanFollower
+from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
 
 NODE_NAME = "mobman_fake_robot"
@@ -225,23 +222,7 @@ class FakeRobotNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point ``fake_robot_node``: init, spin, shut down."""
-    rclpy.init(args=args)
-    try:
-        node = FakeRobotNode()
-    except PlanningInputError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
-        rclpy.try_shutdown()
-        sys.exit(2)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(FakeRobotNode, SingleThreadedExecutor, NODE_NAME, args)
 
 
 if __name__ == "__main__":

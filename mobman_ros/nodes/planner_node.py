@@ -20,20 +20,17 @@ parameters, stamped ``start_lead`` after it is published.
 from __future__ import annotations
 
 import math
-import sys
 import threading
 import time
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
-import rclpy.logging
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonInstanceStamped
 from nav_msgs.msg import Odometry, Path
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -55,6 +52,7 @@ from mobman_ros.core.problem import PlanningProblem, ProblemEvaluation
 from mobman_ros.core.scenario import Scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
+from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.obstacle_store import ObstacleStore
 from mobman_ros.nodes.parameters import (
     PlannerSettings,
@@ -576,23 +574,7 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point ``planner_node``: init, spin a MultiThreadedExecutor, shut down."""
-    rclpy.init(args=args)
-    try:
-        node = PlannerNode()
-    except PlanningInputError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
-        rclpy.try_shutdown()
-        sys.exit(2)
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(PlannerNode, lambda: MultiThreadedExecutor(num_threads=4), NODE_NAME, args)
 
 
 if __name__ == "__main__":

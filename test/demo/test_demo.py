@@ -11,21 +11,11 @@ from pathlib import Path
 import pytest
 import yaml
 
+from mobman_ros.nodes.recorder_node import DEFAULT_TOPICS
+
 pytestmark = pytest.mark.integration
 
-EXPECTED_TOPICS = {
-    "/ee_path",
-    "/obstacles",
-    "/odom",
-    "/joint_states",
-    "/ee_pose",
-    "/arm_trajectory",
-    "/wheel_trajectory",
-    "/base_trajectory",
-    "/planned_path",
-    "/markers",
-    "/diagnostics",
-}
+EXPECTED_TOPICS = set(DEFAULT_TOPICS)  # the recorder records every mobman topic
 
 
 def _bag(output_dir: Path) -> Path:

@@ -29,9 +29,7 @@ def parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
     parser.add_argument("--rows", default="1,2,3,4,5", help="comma-separated rows to run")
     parser.add_argument("--seeds", type=int, default=None, help="seeds for rows 1 and 4")
-    parser.add_argument(
-        "--output", type=Path, default=ROOT / "runs" / "bench" / "results.json"
-    )
+    parser.add_argument("--output", type=Path, default=ROOT / "runs" / "bench" / "results.json")
     return parser.parse_args(argv)
 
 

@@ -82,9 +82,7 @@ class _Strategy:
         self.weights = weights / weights.sum()
         self.mu_eff = 1.0 / float(np.sum(self.weights**2))
         self.c_sigma = (self.mu_eff + 2) / (d + self.mu_eff + 5)
-        self.d_sigma = (
-            1 + 2 * max(0.0, math.sqrt((self.mu_eff - 1) / (d + 1)) - 1) + self.c_sigma
-        )
+        self.d_sigma = 1 + 2 * max(0.0, math.sqrt((self.mu_eff - 1) / (d + 1)) - 1) + self.c_sigma
         self.c_c = (4 + self.mu_eff / d) / (d + 4 + 2 * self.mu_eff / d)
         self.c_1 = 2 / ((d + 1.3) ** 2 + self.mu_eff)
         self.c_mu = min(

@@ -37,9 +37,7 @@ def describe() -> dict[str, object]:
         "load_average": [round(v, 2) for v in os.getloadavg()],
         "python": platform.python_version(),
         "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
-        "versions": {
-            name: _version(name) for name in ("numpy", "numba", "pin", "cma", "deap")
-        },
+        "versions": {name: _version(name) for name in ("numpy", "numba", "pin", "cma", "deap")},
     }
 
 

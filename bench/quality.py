@@ -43,11 +43,10 @@ from pathlib import Path
 import numpy as np
 
 from bench.cmaes import run_cmaes
-from mobman_ros.core.invariants import plan_violations
 from mobman_ros.core.optimizers.base import Candidate, Evaluation, cost_ceiling, penalised_cost
 from mobman_ros.core.optimizers.genetic import decode, run_genetic
 from mobman_ros.core.optimizers.random_search import run_random_search
-from mobman_ros.core.planner import build_plan
+from mobman_ros.core.planner import build_plan, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
 
@@ -122,15 +121,7 @@ class Recorder:
 def _passes(problem: PlanningProblem, x: np.ndarray, cost: float) -> bool:
     """Whether plan_scenario would publish the plan of x (sampled checks all pass)."""
     plan = build_plan(problem, Candidate(x=x, cost=cost, torque_ok=True), [])
-    scenario = problem.scenario
-    problems = plan_violations(
-        plan,
-        problem.robot,
-        problem.q0,
-        problem.obstacles,
-        np.asarray(scenario.start_ee_velocity),
-    )
-    return bool(plan.metrics["feasible"]) and not problems
+    return not publication_problems(problem, plan)
 
 
 def run_paper_ga(recorder: Recorder, scenario: Scenario, seed: int) -> None:

@@ -510,9 +510,7 @@ def _actuator_torques(
 
 
 @_jit
-def generalized_forces(
-    k: Constants, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
-) -> np.ndarray:
+def generalized_forces(k: Constants, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     """dynamics.generalized_forces on (B, 6) states: (B, 6) ``[Fx, Fy, tau_p, tau4-6]``."""
     out = np.empty((q.shape[0], 6))
     for b in range(q.shape[0]):

@@ -96,6 +96,21 @@ def build_plan(
     )
 
 
+def publication_problems(problem: PlanningProblem, plan: Plan) -> list[str]:
+    """Why a sampled plan may not be published: every broken MODEL.md invariant, or a sample
+    that fails the problem's feasibility checks; empty when it may be published."""
+    problems = plan_violations(
+        plan,
+        problem.robot,
+        problem.q0,
+        problem.obstacles,
+        np.asarray(problem.scenario.start_ee_velocity),
+    )
+    if not plan.metrics["feasible"] and not problems:
+        problems.append("a sample fails the feasibility checks")
+    return problems
+
+
 # Candidates the optimizer keeps for the sampled checks, and how many of them are tried.
 CANDIDATES_KEPT = 60
 CANDIDATES_TRIED = 25
@@ -137,16 +152,10 @@ def plan_scenario(
     reasons: list[str] = []
     for candidate in checking_order(problem, result.candidates):
         plan = build_plan(problem, candidate, result.history)
-        problems = plan_violations(
-            plan,
-            problem.robot,
-            problem.q0,
-            problem.obstacles,
-            np.asarray(scenario.start_ee_velocity),
-        )
-        if plan.metrics["feasible"] and not problems:
+        problems = publication_problems(problem, plan)
+        if not problems:
             return PlanResult(plan, "ok", result, time.perf_counter() - started)
-        reasons.append("; ".join(problems) or "a sample fails the feasibility checks")
+        reasons.append("; ".join(problems))
     if not result.candidates:
         message = (
             f"no feasible motion found in {result.evaluations} evaluations: every individual "

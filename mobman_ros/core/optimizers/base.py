@@ -14,6 +14,7 @@ fitness, over the whole run for the candidate archive.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -253,6 +254,25 @@ def checked_evaluation(evaluation: Evaluation, count: int) -> Evaluation:
     return Evaluation(cost=cost, valid=valid, torque_ok=torque_ok)
 
 
+def archive_result(
+    archive: CandidateArchive,
+    history: list[GenerationRecord],
+    evaluations: int,
+    cancelled: bool,
+    started: float,
+) -> OptimizerResult:
+    """The result of a run from its archive; ``started``: its ``time.perf_counter()`` start."""
+    candidates = archive.ranked()
+    return OptimizerResult(
+        best=candidates[0] if candidates else None,
+        candidates=candidates,
+        history=history,
+        evaluations=evaluations,
+        cancelled=cancelled,
+        elapsed_s=time.perf_counter() - started,
+    )
+
+
 def batch_record(
     generation: int,
     evaluation: Evaluation,
@@ -283,6 +303,7 @@ __all__ = [
     "OnGeneration",
     "OptimizerResult",
     "ShouldStop",
+    "archive_result",
     "batch_record",
     "checked_bounds",
     "checked_evaluation",

@@ -32,6 +32,7 @@ from mobman_ros.core.optimizers.base import (
     OnGeneration,
     OptimizerResult,
     ShouldStop,
+    archive_result,
     batch_record,
     checked_bounds,
     checked_evaluation,
@@ -332,15 +333,7 @@ def run_genetic(
             on_generation(record)
         if generation + 1 < settings.generations:
             genomes = next_population(genomes, evaluation, settings, rng)
-    candidates = archive.ranked()
-    return OptimizerResult(
-        best=candidates[0] if candidates else None,
-        candidates=candidates,
-        history=history,
-        evaluations=evaluations,
-        cancelled=cancelled,
-        elapsed_s=time.perf_counter() - start,
-    )
+    return archive_result(archive, history, evaluations, cancelled, start)
 
 
 __all__ = [

@@ -13,6 +13,7 @@ from mobman_ros.core.optimizers.base import (
     OnGeneration,
     OptimizerResult,
     ShouldStop,
+    archive_result,
     batch_record,
     checked_bounds,
     checked_evaluation,
@@ -68,15 +69,7 @@ def run_random_search(
         history.append(record)
         if on_generation is not None:
             on_generation(record)
-    candidates = archive.ranked()
-    return OptimizerResult(
-        best=candidates[0] if candidates else None,
-        candidates=candidates,
-        history=history,
-        evaluations=done,
-        cancelled=cancelled,
-        elapsed_s=time.perf_counter() - start,
-    )
+    return archive_result(archive, history, done, cancelled, start)
 
 
 __all__ = ["run_random_search"]

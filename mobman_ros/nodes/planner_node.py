@@ -20,6 +20,7 @@ parameters, stamped ``start_lead`` after it is published.
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -71,6 +72,11 @@ STATUS_INPUTS = f"{NODE_NAME}: inputs"
 STATUS_STATE = f"{NODE_NAME}: state"
 PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
 HEARTBEAT_PERIOD_S = 1.0
+# GIL switch interval of the process (Python's default 5 ms). The planning thread is busy
+# in Python and numpy between its kernels; each executor callback takes the GIL back dozens
+# of times (every rcl call releases it), so at 5 ms a callback waited up to ~1.5 s under a
+# 100 Hz path storm (~/replan p50 1 s); at 0.5 ms, p99 50 ms (test/stress/test_replan_storm).
+GIL_SWITCH_INTERVAL_S = 0.0005
 
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
@@ -574,6 +580,7 @@ class PlannerNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point ``planner_node``: init, spin a MultiThreadedExecutor, shut down."""
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     run_node(PlannerNode, lambda: MultiThreadedExecutor(num_threads=4), NODE_NAME, args)
 
 

@@ -199,16 +199,21 @@ def check_plan_independently(plan, q0: np.ndarray, scenario: Scenario) -> None:
                 q[k, :2], q[k, 2], ROBOT.platform_length, ROBOT.platform_width
             )
             assert not strictly_inside_polygon(np.vstack((corners, q[k : k + 1, :2])), poly).any()
-    # Torques: actuator power = d(kinetic + potential)/dt, integrated over the plan.
+    # Torques: the actuators' power equals d(kinetic + potential)/dt at every sample (the
+    # ground's lateral force does no work without slip); dE/dt by a central difference of the
+    # energy along the motion, (E(q + h qd, qd + h qdd) - E(q - h qd, qd - h qdd)) / 2h.
     v = qd[:, 0] * np.cos(q[:, 2]) + qd[:, 1] * np.sin(q[:, 2])
     w = qd[:, 2]
     half_track, r = ROBOT.track / 2, ROBOT.wheel_radius
     wheel_rates = np.column_stack(((v + w * half_track) / r, (v - w * half_track) / r))
     power = np.sum(tau[:, :2] * wheel_rates, axis=1) + np.sum(tau[:, 2:] * qd[:, 3:], axis=1)
-    energy = kinetic_energy(ROBOT, q, qd) + potential_energy(ROBOT, q)
-    work = np.trapezoid(power, t)
-    scale = np.trapezoid(np.abs(power), t) + 1e-3
-    assert abs(work - (energy[-1] - energy[0])) <= 0.005 * scale
+
+    def energy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return kinetic_energy(ROBOT, a, b) + potential_energy(ROBOT, a)
+
+    h = 1e-6
+    rate = (energy(q + h * qd, qd + h * qdd) - energy(q - h * qd, qd - h * qdd)) / (2 * h)
+    assert np.max(np.abs(power - rate)) <= 1e-3 * np.max(np.abs(power)) + 1e-6
 
 
 @contextmanager

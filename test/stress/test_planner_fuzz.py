@@ -12,11 +12,11 @@ What each message must do (msg_docs/planner_node.md):
   Each gives exactly one ERROR diagnostic on ``mobman_planner: inputs`` and one ERROR log
   line, and never becomes a request.
 - **request** (well-formed, unplannable): an ee_path with huge coordinates (> 1e6 m, up to
-  1e300), unreachable from the start, of 10,000 poses, or with non-monotonic stamps (which
-  are legal: the ``duration`` parameter times them) on an unreachable line. Each becomes
-  exactly one request, and each request ends exactly once: ERROR ``failed`` (the refusal),
-  or WARN ``superseded``/``stopped`` when a newer message replaced it first. None may be
-  published.
+  1e300), unreachable from the start, of 10,000 poses (stress version only), or with
+  non-monotonic stamps (which are legal: the ``duration`` parameter times them) on an
+  unreachable line. Each becomes exactly one request, and each request ends exactly once:
+  ERROR ``failed`` (the refusal), or WARN ``superseded``/``stopped`` when a newer message
+  replaced it first. None may be published.
 - **state** (malformed robot state): joint_states with wrong joint names, NaN positions,
   position arrays shorter than the names, nothing; odom with a NaN or infinite pose, a NaN
   quaternion or another frame. Stored as they arrive (sensor streams are not refused one
@@ -66,6 +66,10 @@ RATE_HZ = 150.0  # messages per second from the test process, at most
 # beyond that, as a 10k-pose path holding up its topic for a moment makes, is dropped by DDS
 # before the node sees it (by the QoS, not a fault), so the test never runs further ahead.
 WINDOW = 10
+# A 10k-pose path (~720 KB) is larger than Fast DDS's shared-memory segment (512 KB) and goes
+# over UDP; under load it took up to 27 s to arrive (alone: 0.3 s), holding up the ee_path
+# messages after it. The test waits for it rather than run ahead and overflow the node's queue.
+WINDOW_TIMEOUT_S = 30.0
 RSS_BOUND_MB = 50.0
 SETTLE_S = 60.0  # the longest wait for the node to work through its queue
 DEEP = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -151,9 +155,10 @@ def refused_message(rng: random.Random, serial: int):
     return "obstacles", _polygon(points, _ids(rng), serial=serial), kind
 
 
-def request_message(rng: random.Random, serial: int):
+def request_message(rng: random.Random, serial: int, big_paths: bool = True):
     """(topic, message, what): well-formed paths the node must queue and fail (or drop)."""
-    kind = rng.choices(["huge", "unreachable", "nonmonotonic", "ten_thousand"], [5, 5, 5, 1])[0]
+    weights = [6, 6, 6, 1 if big_paths else 0]
+    kind = rng.choices(["huge", "unreachable", "nonmonotonic", "ten_thousand"], weights)[0]
     if kind == "huge":
         points = PAPER_LINE.copy()
         points[rng.randrange(2), rng.randrange(3)] = rng.choice(HUGE)
@@ -196,10 +201,10 @@ def state_message(rng: random.Random, serial: int):
     return "odom", msg, kind
 
 
-def fuzz_plan(count: int, seed: int) -> list[tuple[str, str, object, str]]:
+def fuzz_plan(count: int, seed: int, big_paths: bool = True) -> list[tuple[str, str, object, str]]:
     """``count`` messages ``(class, topic, message, what)`` in a seeded random order (the
     first a request, so no obstacle change replans the warm-up path), ending with the
-    removal of every valid obstacle it set."""
+    removal of every valid obstacle it set; ``big_paths`` False leaves out the 10k-pose paths."""
     rng = random.Random(seed)
     out = []
     placed: list[int] = []
@@ -210,7 +215,7 @@ def fuzz_plan(count: int, seed: int) -> list[tuple[str, str, object, str]]:
         if group == "refused":
             out.append(("refused", *refused_message(rng, serial)))
         elif group == "request":
-            out.append(("request", *request_message(rng, serial)))
+            out.append(("request", *request_message(rng, serial, big_paths)))
         elif group == "state":
             out.append(("state", *state_message(rng, serial)))
         elif rng.random() < 0.5 or not placed:
@@ -282,7 +287,7 @@ def check_paper_plan(parts, expected: Plan, scenario) -> None:
     assert plan_violations(rebuilt, scenario.robot, problem.q0, ObstacleSet([])) == []
 
 
-def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name) -> None:
+def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_paths) -> None:
     figure = figures(name)
     planner = start_node(
         "mobman_ros.nodes.planner_node", ["--params-file", str(config_dir / "planner.yaml")]
@@ -312,7 +317,7 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name) -> N
     rss_before = planner.rss_mb()
     figure.update(rss_before_mb=rss_before)
 
-    messages = fuzz_plan(count, seed)
+    messages = fuzz_plan(count, seed, big_paths)
     sent = Counter(c for c, *_ in messages)
     kinds = Counter(f"{c}:{w}" for c, _, _, w in messages)
     queued_before = planner.count(QUEUED_LINE)
@@ -328,7 +333,7 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name) -> N
         # at most RATE_HZ, and at most WINDOW counted messages the node has not handled yet
         next_at = max(next_at + 1.0 / RATE_HZ, time.monotonic())
         time.sleep(max(0.0, next_at - time.monotonic()))
-        deadline = time.monotonic() + 3.0
+        deadline = time.monotonic() + WINDOW_TIMEOUT_S
         while True:
             counts = handled.update()
             behind = (outstanding["refused"] - counts["refused"]) + (
@@ -409,6 +414,7 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name) -> N
 
     assert planner.alive(), planner.output()[-3000:]
     assert not guard_errors, guard_errors[:5]
+    assert window_timeouts == 0, "the node did not handle a message within WINDOW_TIMEOUT_S"
     assert planner.count(REFUSED_LINE) == sent["refused"]
     assert len(refused_diagnostics) == sent["refused"]
     assert all(endings[r] == 1 for r in queued), "a request did not end exactly once"
@@ -423,11 +429,12 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name) -> N
 def test_a_hundred_hostile_messages_are_refused_and_the_node_still_plans(
     start_node, probe_for, figures, config_dir
 ):
-    run_fuzz(120, 7, start_node, probe_for, figures, config_dir, "planner_fuzz_fast")
+    # no 10k-pose paths: over UDP one can take tens of seconds to arrive (see WINDOW_TIMEOUT_S)
+    run_fuzz(120, 7, start_node, probe_for, figures, config_dir, "planner_fuzz_fast", False)
 
 
 @pytest.mark.stress
 def test_a_thousand_hostile_messages_are_refused_and_the_node_still_plans(
     start_node, probe_for, figures, config_dir
 ):
-    run_fuzz(1200, 11, start_node, probe_for, figures, config_dir, "planner_fuzz")
+    run_fuzz(1200, 11, start_node, probe_for, figures, config_dir, "planner_fuzz", True)

@@ -67,11 +67,12 @@ RATE_HZ = 150.0  # messages per second from the test process, at most
 # before the node sees it (by the QoS, not a fault), so the test never runs further ahead.
 WINDOW = 10
 # A 10k-pose path (~720 KB) is larger than Fast DDS's shared-memory segment (512 KB) and goes
-# over UDP; under load it took up to 27 s to arrive (alone: 0.3 s), holding up the ee_path
-# messages after it. The test waits for it rather than run ahead and overflow the node's queue.
-WINDOW_TIMEOUT_S = 30.0
+# over UDP; during the fuzz one took 17-36 s to arrive (alone: 0.3 s), holding up the messages
+# after it on its writer (so those paths have a writer of their own). The test waits rather
+# than run ahead and overflow the node's queue.
+WINDOW_TIMEOUT_S = 60.0
 RSS_BOUND_MB = 50.0
-SETTLE_S = 60.0  # the longest wait for the node to work through its queue
+SETTLE_S = 120.0  # the longest wait for the node to work through its queue
 DEEP = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 PLAN_TOPICS = {
     "arm_trajectory": JointTrajectory,
@@ -155,10 +156,9 @@ def refused_message(rng: random.Random, serial: int):
     return "obstacles", _polygon(points, _ids(rng), serial=serial), kind
 
 
-def request_message(rng: random.Random, serial: int, big_paths: bool = True):
+def request_message(rng: random.Random, serial: int):
     """(topic, message, what): well-formed paths the node must queue and fail (or drop)."""
-    weights = [6, 6, 6, 1 if big_paths else 0]
-    kind = rng.choices(["huge", "unreachable", "nonmonotonic", "ten_thousand"], weights)[0]
+    kind = rng.choice(["huge", "unreachable", "nonmonotonic"])
     if kind == "huge":
         points = PAPER_LINE.copy()
         points[rng.randrange(2), rng.randrange(3)] = rng.choice(HUGE)
@@ -168,8 +168,7 @@ def request_message(rng: random.Random, serial: int, big_paths: bool = True):
         return "ee_path", _path(far + np.array([[0, 0, 0], [1.0, 1.0, 0.5]])), kind
     if kind == "nonmonotonic":
         corner = far + np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0]])
-        return "ee_path", _path(corner, "map", times=[3.0, 1.0, 2.0]), kind
-    return "ee_path", TEN_THOUSAND, kind
+    return "ee_path", _path(corner, "map", times=[3.0, 1.0, 2.0]), kind
 
 
 def state_message(rng: random.Random, serial: int):
@@ -201,10 +200,11 @@ def state_message(rng: random.Random, serial: int):
     return "odom", msg, kind
 
 
-def fuzz_plan(count: int, seed: int, big_paths: bool = True) -> list[tuple[str, str, object, str]]:
+def fuzz_plan(count: int, seed: int, big_paths: int = 0) -> list[tuple[str, str, object, str]]:
     """``count`` messages ``(class, topic, message, what)`` in a seeded random order (the
     first a request, so no obstacle change replans the warm-up path), ending with the
-    removal of every valid obstacle it set; ``big_paths`` False leaves out the 10k-pose paths."""
+    removal of every valid obstacle it set, with ``big_paths`` 10k-pose paths spread over it
+    (on their own publisher, topic key ``ee_path_big``)."""
     rng = random.Random(seed)
     out = []
     placed: list[int] = []
@@ -215,7 +215,7 @@ def fuzz_plan(count: int, seed: int, big_paths: bool = True) -> list[tuple[str, 
         if group == "refused":
             out.append(("refused", *refused_message(rng, serial)))
         elif group == "request":
-            out.append(("request", *request_message(rng, serial, big_paths)))
+            out.append(("request", *request_message(rng, serial)))
         elif group == "state":
             out.append(("state", *state_message(rng, serial)))
         elif rng.random() < 0.5 or not placed:
@@ -226,6 +226,11 @@ def fuzz_plan(count: int, seed: int, big_paths: bool = True) -> list[tuple[str, 
         else:
             msg = _polygon([], rng.getrandbits(62) + 10**15, serial=serial)
             out.append(("noop", "obstacles", msg, "remove_unknown"))
+    for k in range(big_paths):  # evenly spread, never first
+        out.insert(
+            (k + 1) * len(out) // (big_paths + 1),
+            ("request", "ee_path_big", TEN_THOUSAND, "ten_thousand"),
+        )
     for serial, obstacle_id in enumerate(placed, start=count + 1):
         out.append(("noop", "obstacles", _polygon([], obstacle_id, serial=serial), "remove"))
     return out
@@ -298,6 +303,8 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_
         probe.subscribe(topic, msg_type, LATCHED_IN)
     publishers = {
         "ee_path": probe.publisher("ee_path", PathMsg, DEEP),
+        # a writer of its own: a 10k-pose path stuck in UDP repair holds up only itself
+        "ee_path_big": probe.publisher("ee_path", PathMsg, DEEP),
         "obstacles": probe.publisher("obstacles", PolygonInstanceStamped, DEEP),
         "odom": probe.publisher("odom", Odometry, DEEP),
         "joint_states": probe.publisher("joint_states", JointState, DEEP),
@@ -355,8 +362,8 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_
         ended = sum(planner.count(p) for p in ENDED_LINES)
         return (
             planner.count(REFUSED_LINE) >= sent["refused"]
+            and handled.update()["queued"] >= sent["request"]  # every path arrived
             and ended >= planner.count(QUEUED_LINE)
-            and planner.count(QUEUED_LINE) > queued_before
         )
 
     probe.wait_for(settled, SETTLE_S, period=0.2)
@@ -429,12 +436,12 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_
 def test_a_hundred_hostile_messages_are_refused_and_the_node_still_plans(
     start_node, probe_for, figures, config_dir
 ):
-    # no 10k-pose paths: over UDP one can take tens of seconds to arrive (see WINDOW_TIMEOUT_S)
-    run_fuzz(120, 7, start_node, probe_for, figures, config_dir, "planner_fuzz_fast", False)
+    # no 10k-pose path: over UDP one can take tens of seconds to arrive (see WINDOW_TIMEOUT_S)
+    run_fuzz(120, 7, start_node, probe_for, figures, config_dir, "planner_fuzz_fast", 0)
 
 
 @pytest.mark.stress
 def test_a_thousand_hostile_messages_are_refused_and_the_node_still_plans(
     start_node, probe_for, figures, config_dir
 ):
-    run_fuzz(1200, 11, start_node, probe_for, figures, config_dir, "planner_fuzz", True)
+    run_fuzz(1200, 11, start_node, probe_for, figures, config_dir, "planner_fuzz", 4)

@@ -9,8 +9,8 @@ non-finite), scenario parameters and whole scenario mappings of any JSON shape, 
 raised is a bug. Feasible plans are checked with ``plan_violations`` and, independently, with
 this file's own arithmetic: forward kinematics from eqs 43-45, the nonholonomic constraint of
 eq 46, rest at both ends, joint bounds, numerical derivatives, the footprint against the
-obstacles by vertex containment, and the actuator torques by the energy balance (the work of
-the five actuators equals the change of kinetic plus potential energy).
+obstacles by vertex containment, and the actuator torques by the power balance (the power of
+the five actuators equals the rate of change of kinetic plus potential energy, per sample).
 
 Profiles (environment ``MOBMAN_PROPERTY_PROFILE``): ``fast`` (default, ``make test``: few
 examples, derandomized so the suite is reproducible) and ``thorough`` (``make stress``: more

@@ -69,6 +69,8 @@ from mobman_ros.nodes.worker import LatestRequestWorker, Request
 NODE_NAME = "mobman_planner"
 STATUS_PLANNING = f"{NODE_NAME}: planning"
 STATUS_INPUTS = f"{NODE_NAME}: inputs"
+STATUS_ROBOT_STATE = f"{NODE_NAME}: robot state"
+STATE_ERROR_PERIOD_S = 1.0  # at most one robot-state ERROR a second (odom arrives at 50 Hz)
 STATUS_STATE = f"{NODE_NAME}: state"
 PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
 HEARTBEAT_PERIOD_S = 1.0
@@ -134,6 +136,7 @@ class PlannerNode(Node):
         self._obstacles = ObstacleStore(self._settings.static_obstacles)
         self._last_path: PathRequest | None = None
         self._odom: tuple[Odometry, int] | None = None
+        self._state_error_at = -math.inf
         self._joints: tuple[JointState, int] | None = None
         self._timeline = PlanTimeline()
         self._marker_ids: set[tuple[str, int]] = set()
@@ -254,12 +257,37 @@ class PlannerNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         with self._lock:
             self._odom = (msg, self._now_ns())
+        self._check_robot_state()
         self._robot_heard()
 
     def _on_joints(self, msg: JointState) -> None:
         with self._lock:
             self._joints = (msg, self._now_ns())
+        self._check_robot_state()
         self._robot_heard()
+
+    def _check_robot_state(self) -> None:
+        """ERROR (at most once a second) when the latest odom + joint_states cannot be used:
+        wrong frame, wrong or missing joint names, non-finite values."""
+        with self._lock:
+            odom, joints, frame = self._odom, self._joints, self._settings.frame_id
+        if odom is None or joints is None:
+            return
+        reason = None
+        if odom[0].header.frame_id != frame:
+            reason = f"odom is in frame '{odom[0].header.frame_id}'; expected '{frame}'"
+        else:
+            try:
+                cv.robot_state(odom[0], joints[0])
+            except PlanningInputError as exc:
+                reason = str(exc)
+        now = time.monotonic()
+        if reason is None or now - self._state_error_at < STATE_ERROR_PERIOD_S:
+            return
+        self._state_error_at = now
+        message = f"robot state not used (plans start from the start parameters): {reason}"
+        self._report(STATUS_ROBOT_STATE, "ERROR", message, {})
+        self.get_logger().error(message)
 
     def _robot_heard(self) -> None:
         """Report once when plans start from the robot's state (again)."""

@@ -164,6 +164,38 @@ def test_each_bad_input_is_an_error_diagnostic_and_replan_still_answers(planner)
     set_ok(planner, {"replan_on_obstacles": True})
 
 
+def test_robot_state_with_wrong_joint_names_is_an_error_diagnostic(planner):
+    """odom + joint_states whose joints are not theta4..6: one ERROR on the robot-state status
+    (and in the log), the state is not used, and the node still answers ~/replan."""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    odom_pub = planner.probe.publisher("odom", Odometry)
+    joints_pub = planner.probe.publisher("joint_states", JointState)
+    mark = planner.mark()
+    deadline = time.monotonic() + 10.0
+    found = None
+    while found is None and time.monotonic() < deadline:  # until both are discovered
+        odom_pub.publish(cv.odometry_msg(0, "map", "base_link", [3.163, -0.581, 2.6779], [0, 0]))
+        joints_pub.publish(cv.joint_state_msg(0, ["shoulder", "elbow"], [0.1, 0.2], [0, 0], [0, 0]))
+        found = planner.probe.wait_for(
+            lambda: next(
+                (
+                    s
+                    for s in planner.statuses(mark)
+                    if s.name == f"{NODE}: robot state" and s.level == ERROR
+                ),
+                None,
+            ),
+            0.5,
+        )
+    assert found is not None, "no robot-state ERROR"
+    assert "robot state not used" in found.message and "theta4" in found.message
+    response = planner.trigger(f"/{NODE}/replan")
+    assert response.message.startswith("request ") or "no valid path" in response.message
+    assert planner.processes[0].process.poll() is None
+
+
 def test_cancel_stops_the_running_request(planner):
     set_ok(planner, {"ga.generations": 2000})
     before = set(planner.plans())

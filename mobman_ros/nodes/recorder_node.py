@@ -214,6 +214,15 @@ class RecorderNode(Node):
     # -- graph ------------------------------------------------------------------------------
 
     def _poll_graph(self) -> None:
+        """Timer: :meth:`_follow_graph`, unless a signal is shutting the context down under it
+        (SIGTERM/SIGINT finish the bag from rclpy's shutdown; the graph is gone with it)."""
+        try:
+            self._follow_graph()
+        except Exception:
+            if self.context.ok():
+                raise
+
+    def _follow_graph(self) -> None:
         """Subscribe topics that gained a publisher; re-subscribe when a new publisher would
         not match the current subscription's QoS."""
         types_by_topic = dict(self.get_topic_names_and_types())

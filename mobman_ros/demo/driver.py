@@ -18,6 +18,8 @@ LATCHED = QoSProfile(
 )
 PLANNER_STATUS = "mobman_planner: planning"
 ROBOT_STATUS = "mobman_fake_robot: execution"
+# The planner's outputs that the fake robot and the recorder both subscribe to.
+PLAN_TOPICS = ("arm_trajectory", "wheel_trajectory", "base_trajectory", "planned_path")
 
 
 @dataclass
@@ -44,8 +46,14 @@ class DemoDriver(Node):
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 100)
 
     def ready(self) -> bool:
-        """Planner and recorder both listen to ee_path, and the fake robot reports."""
-        return self._path_pub.get_subscription_count() >= 2 and bool(self.state.robot_state)
+        """Planner and recorder both listen to ee_path, the fake robot reports, and both the
+        fake robot and the recorder subscribe to the planner's outputs (the recorder subscribes
+        a topic only once it has discovered its publisher, so nothing of the run is missed)."""
+        return (
+            self._path_pub.get_subscription_count() >= 2
+            and bool(self.state.robot_state)
+            and all(self.count_subscribers(topic) >= 2 for topic in PLAN_TOPICS)
+        )
 
     def publish_obstacle(self, polygon: np.ndarray, obstacle_id: int) -> None:
         self._obstacle_pub.publish(cv.polygon_msg(polygon, obstacle_id, "map", self._now_ns()))

@@ -20,6 +20,7 @@ from mobman_ros.core.optimizers.base import Candidate, GenerationRecord, Optimiz
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
+from mobman_ros.core.trajectories import sample_times
 
 
 @dataclass
@@ -38,16 +39,6 @@ class PlanResult:
     @property
     def feasible(self) -> bool:
         return self.plan is not None
-
-
-def sample_times(duration: float, output_dt: float) -> np.ndarray:
-    """Sample times 0, dt, 2 dt, ... and exactly ``duration`` at the end (s)."""
-    count = int(np.floor(duration / output_dt + 1e-9))
-    times = np.arange(count + 1) * output_dt
-    if duration - times[-1] > 1e-9 * max(1.0, duration):
-        times = np.append(times, duration)
-    times[-1] = duration
-    return times
 
 
 def build_plan(

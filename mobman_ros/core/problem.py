@@ -24,7 +24,7 @@ import numpy as np
 
 from mobman_ros.core import kernels
 from mobman_ros.core.dynamics import actuator_torques
-from mobman_ros.core.errors import CollisionError
+from mobman_ros.core.errors import CollisionError, UnreachableError
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.inverse_kinematics import (
     MIN_ALONG_HEADING_COSINE,
@@ -47,6 +47,7 @@ from mobman_ros.core.trajectories import (
     correction_basis,
     evaluate_quintic,
     quintic_coefficients,
+    sample_times,
 )
 
 PARAMETER_NAMES = ("heading_acc0", "heading_accf", "shoulder_acc0", "shoulder_accf")
@@ -97,6 +98,8 @@ class PlanningProblem:
         n = scenario.via_points
         self.via_times = np.linspace(0.0, scenario.duration, n)
         self.via_ee = self.path.sample(self.via_times)
+        times = sample_times(scenario.duration, scenario.output_dt)
+        self._check_height_reach(self.path.sample(times)[0][:, 2])
         start = scenario.start
         self.q0 = start_configuration(
             self.robot, (start.x, start.y, start.heading), self.via_ee[0][0], start.elbow
@@ -118,6 +121,21 @@ class PlanningProblem:
         )
         self._torque_limits = np.asarray(self.robot.torque_limits)
         self._arm_limits = self.robot.arm_joint_limits
+
+    def _check_height_reach(self, heights: np.ndarray) -> None:
+        """UnreachableError when the path leaves the arm's vertical range anywhere:
+        ``|z - l4| <= l5 + l6`` (eq 45), checked on the sampled path before any search."""
+        r = self.robot
+        reach = r.upper_arm_length + r.forearm_length
+        low, high = r.column_length - reach, r.column_length + reach
+        outside = (heights < low) | (heights > high)
+        if np.any(outside):
+            z = float(heights[np.argmax(outside)])
+            raise UnreachableError(
+                f"the end-effector path reaches z = {z:.3f} m, out of the arm's vertical range "
+                f"[{low:.3f}, {high:.3f}] m (shoulder at {r.column_length:.3f} m, "
+                f"reach {reach:.3f} m)"
+            )
 
     # -- encoded joints --------------------------------------------------------------
     def _goals(self) -> tuple[float, float]:

@@ -182,6 +182,16 @@ def correction_basis(knots: np.ndarray, t: np.ndarray) -> Profile:
     return pos, vel, acc
 
 
+def sample_times(duration: float, output_dt: float) -> np.ndarray:
+    """Sample times 0, dt, 2 dt, ... and exactly ``duration`` at the end (s)."""
+    count = int(np.floor(duration / output_dt + 1e-9))
+    times = np.arange(count + 1) * output_dt
+    if duration - times[-1] > 1e-9 * max(1.0, duration):
+        times = np.append(times, duration)
+    times[-1] = duration
+    return times
+
+
 def rest_to_rest(duration: float, t: np.ndarray) -> Profile:
     """Cubic time law ``sigma(t) = 3 tau^2 - 2 tau^3``, ``tau = t / duration`` (0 to 1 at rest).
 

@@ -270,13 +270,6 @@ def test_start_out_of_reach_raises_unreachable_error(scenario):
         PlanningProblem(behind)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="problem.PlanningProblem.__init__ checks only the start point; a path that leaves "
-    "the arm's vertical range (z > l4 + l5 + l6 = 3 m) is accepted and the GA then spends "
-    "its whole budget before 'no feasible motion found' (issue 2 lists 'unreachable path' "
-    "as bad input that must be refused with a clear message)",
-)
 def test_path_out_of_vertical_reach_raises_unreachable_error(scenario):
     high = scenario.with_changes(waypoints=np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 3.5]]))
     with pytest.raises(UnreachableError):

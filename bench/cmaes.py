@@ -46,6 +46,7 @@ from mobman_ros.core.optimizers.base import (
     OnGeneration,
     OptimizerResult,
     ShouldStop,
+    archive_result,
     batch_record,
     checked_bounds,
     checked_evaluation,
@@ -244,15 +245,7 @@ def run_cmaes(
         if strategy.done():  # IPOP: the next run has twice the population
             strategy, lam = None, 2 * strategy.lam
     flush()
-    candidates = archive.ranked()
-    return OptimizerResult(
-        best=candidates[0] if candidates else None,
-        candidates=candidates,
-        history=history,
-        evaluations=done,
-        cancelled=cancelled,
-        elapsed_s=time.perf_counter() - start,
-    )
+    return archive_result(archive, history, done, cancelled, start)
 
 
 __all__ = ["reflect", "run_cmaes"]

@@ -190,3 +190,24 @@ def launch(make_ros_env, repo_root):
     yield start
     for graph in graphs:
         graph.close()
+
+
+def _flatten(mapping: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+@pytest.fixture(scope="session")
+def params_from_file() -> Callable[[Path, str], dict]:
+    """``(yaml_path, node) -> {dotted.parameter.name: value}`` of a ``--params-file``."""
+    import yaml
+
+    def read(path: Path, node: str) -> dict:
+        return _flatten(yaml.safe_load(Path(path).read_text())[node]["ros__parameters"])
+
+    return read

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-import yaml
 
 from mobman_ros.core.errors import PolygonError, ScenarioError, UnreachableError
 from mobman_ros.core.kinematics import forward_kinematics
@@ -24,20 +23,6 @@ from mobman_ros.nodes.parameters import (
 
 def defaults(specs) -> dict:
     return {s.name: s.default for s in specs}
-
-
-def flatten(mapping: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            out.update(flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def file_values(path, node: str) -> dict:
-    return flatten(yaml.safe_load(path.read_text())[node]["ros__parameters"])
 
 
 def test_every_core_setting_is_a_described_parameter():
@@ -60,9 +45,9 @@ def test_every_core_setting_is_a_described_parameter():
             assert lo <= spec.default <= hi, spec.name
 
 
-def test_planner_yaml_is_the_paper_mixed_scenario(config_dir):
+def test_planner_yaml_is_the_paper_mixed_scenario(config_dir, params_from_file):
     values = defaults(planner_specs())
-    from_file = file_values(config_dir / "planner.yaml", "mobman_planner")
+    from_file = params_from_file(config_dir / "planner.yaml", "mobman_planner")
     assert set(from_file) <= set(values), set(from_file) - set(values)
     values.update(from_file)
     settings = planner_settings(values)
@@ -75,14 +60,14 @@ def test_planner_yaml_is_the_paper_mixed_scenario(config_dir):
     assert settings.static_obstacles == ()
 
 
-def test_yaml_float_parameters_are_written_as_floats(config_dir):
+def test_yaml_float_parameters_are_written_as_floats(config_dir, params_from_file):
     """ROS parameters are statically typed: a double written as `1` would be refused."""
     specs = {s.name: s.default for s in planner_specs() + fake_robot_specs()}
     for path, node in (
         ("planner.yaml", "mobman_planner"),
         ("fake_robot.yaml", "mobman_fake_robot"),
     ):
-        for name, value in file_values(config_dir / path, node).items():
+        for name, value in params_from_file(config_dir / path, node).items():
             assert type(value) is type(specs[name]), f"{path}: {name} = {value!r}"
 
 
@@ -123,8 +108,8 @@ def test_static_obstacles_parameter_is_parsed():
     assert len(settings.static_obstacles) == 1 and settings.static_obstacles[0].shape == (4, 2)
 
 
-def test_fake_robot_starts_where_the_paper_scenarios_start(config_dir):
-    values = defaults(fake_robot_specs()) | file_values(
+def test_fake_robot_starts_where_the_paper_scenarios_start(config_dir, params_from_file):
+    values = defaults(fake_robot_specs()) | params_from_file(
         config_dir / "fake_robot.yaml", "mobman_fake_robot"
     )
     settings = fake_robot_settings(values)

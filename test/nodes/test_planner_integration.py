@@ -12,7 +12,6 @@ import time
 
 import numpy as np
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PolygonInstanceStamped
 from nav_msgs.msg import Path as PathMsg
@@ -89,20 +88,8 @@ def wait_until_idle(graph) -> None:
     time.sleep(max(0.0, (graph.busy_until_ns - time.time_ns()) / 1e9 + 0.05))
 
 
-def flatten(mapping, prefix=""):
-    out = {}
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            out.update(flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def test_parameters_from_the_file_are_in_effect(planner, config_dir):
-    values = flatten(
-        yaml.safe_load((config_dir / "planner.yaml").read_text())[NODE]["ros__parameters"]
-    )
+def test_parameters_from_the_file_are_in_effect(planner, config_dir, params_from_file):
+    values = params_from_file(config_dir / "planner.yaml", NODE)
     got = planner.get_parameters(NODE, list(values))
     for name, value in values.items():
         assert (list(got[name]) if isinstance(value, list) else got[name]) == value, name

@@ -59,6 +59,7 @@ class ExecutablePlan:
     wheels: JointTrajectoryArrays
     base: BaseTrajectoryArrays | None = None
     path: PathReference | None = None
+    stop: bool = False  # a stop plan (the planner announced its stamp on stop_plans)
 
     @property
     def duration(self) -> float:
@@ -223,6 +224,7 @@ class PlanFollower:
         self.time_ns = time_ns
         self.events: list[Event] = []
         self.last_plan: str = ""
+        self.last_was_stop = False
 
     # -- plans ---------------------------------------------------------------------------
     def offer(self, plan: ExecutablePlan) -> None:
@@ -281,14 +283,34 @@ class PlanFollower:
             )
         self.current = plan
         self.last_plan = plan.name
+        self.last_was_stop = plan.stop
         self.tracking = Tracking()
-        self.events.append(
-            Event(
-                "OK",
-                "executing",
-                f"executing plan {plan.name}",
-                {"plan": plan.name, "joined_at_s": elapsed, "start_mismatch": mismatch},
-            )
+        values = {"plan": plan.name, "joined_at_s": elapsed, "start_mismatch": mismatch}
+        if plan.stop:
+            self.events.append(self._stopping_event(plan, values))
+        else:
+            self.events.append(Event("OK", "executing", f"executing plan {plan.name}", values))
+
+    def mark_stop(self, stamp_ns: int) -> None:
+        """The plan of ``stamp_ns`` is a stop plan (its announcement may come after it)."""
+        for plan in self.plans():
+            if plan.stamp_ns == stamp_ns and not plan.stop:
+                plan.stop = True
+                if plan is self.current:
+                    self.last_was_stop = True
+                    self.events.append(self._stopping_event(plan, {"plan": plan.name}))
+
+    def _stopping_event(self, plan: ExecutablePlan, values: dict) -> Event:
+        elapsed = (self.time_ns - plan.stamp_ns) / NS
+        rest = plan.reference_q(plan.duration)
+        where = {}
+        if rest is not None:
+            where = {"rest_x": float(rest[0][0]), "rest_y": float(rest[0][1])}
+        return Event(
+            "WARN",
+            "stopping",
+            f"stopping: plan {plan.name}, at rest in {max(plan.duration - elapsed, 0.0):.3f} s",
+            {**values, **where},
         )
 
     def start_mismatch(self, plan: ExecutablePlan, elapsed: float) -> float:
@@ -331,17 +353,22 @@ class PlanFollower:
         state.effort = np.concatenate((wheel_effort, arm_effort))
         self._track(plan, e1)
         if finished:
-            self.events.append(
-                Event(
-                    "OK",
-                    "done",
-                    f"done plan {plan.name}",
-                    {"plan": plan.name, **self.tracking.values()},
-                )
-            )
+            self.events.append(self._finished_event(plan))
             self.current = None
             state.arm_rates, state.wheel_rates, state.twist = np.zeros(3), np.zeros(2), np.zeros(2)
             state.effort = self._holding_torques()
+
+    def _finished_event(self, plan: ExecutablePlan) -> Event:
+        values = {"plan": plan.name, **self.tracking.values()}
+        if not plan.stop:
+            return Event("OK", "done", f"done plan {plan.name}", values)
+        x, y, heading = (float(v) for v in self.state.pose)
+        return Event(
+            "OK",
+            "stopped",
+            f"stopped: plan {plan.name}, at rest at x={x:.3f} y={y:.3f} heading={heading:.4f}",
+            {**values, "x": x, "y": y, "heading": heading},
+        )
 
     def _track(self, plan: ExecutablePlan, elapsed: float) -> None:
         reference = plan.reference_q(elapsed)
@@ -367,13 +394,18 @@ class PlanFollower:
         """The current state as an event (for the periodic diagnostic)."""
         if self.current is not None:
             elapsed = (self.time_ns - self.current.stamp_ns) / NS
+            stopping = self.current.stop
             return Event(
                 "OK",
-                "executing",
-                f"executing plan {self.current.name}",
+                "stopping" if stopping else "executing",
+                f"{'stopping: plan' if stopping else 'executing plan'} {self.current.name}",
                 {"plan": self.current.name, "elapsed_s": elapsed, **self.tracking.values()},
             )
         values = {"last_plan": self.last_plan, "queued": len(self.queue)}
         if self.last_plan:
             values.update(self.tracking.values())
+        if self.last_was_stop and not self.queue:
+            x, y, heading = (float(v) for v in self.state.pose)
+            values.update(x=x, y=y, heading=heading)
+            return Event("OK", "stopped", f"stopped at x={x:.3f} y={y:.3f}", values)
         return Event("OK", "idle", "idle", values)

@@ -21,6 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
@@ -80,6 +81,11 @@ class FakeRobotNode(Node):
         )
         self.create_subscription(
             Path, "planned_path", guarded(self._on_path, self.get_logger()), LATCHED_IN
+        )
+        # the planner announces the stamps of its stop plans (msg_docs/safety.md)
+        self._stop_stamps: list[int] = []
+        self.create_subscription(
+            Header, "stop_plans", guarded(self._on_stop_plan, self.get_logger()), LATCHED_IN
         )
         self._marker_every = max(1, round(s.rate / s.marker_rate))
         self._status_every = max(1, round(s.rate * STATUS_PERIOD_S))
@@ -154,6 +160,7 @@ class FakeRobotNode(Node):
             plan = ExecutablePlan(
                 stamp, parts["arm"], parts["wheels"], parts.get("base"), parts.get("path")
             )
+            plan.stop = stamp in self._stop_stamps
             try:
                 self._follower.offer(plan)
             except PlanningInputError as exc:
@@ -162,6 +169,12 @@ class FakeRobotNode(Node):
         for old in list(self._parts)[:-KEEP_STAMPS]:  # the first received go first
             del self._parts[old]
         self._started = {s for s in self._started if s in self._parts}
+
+    def _on_stop_plan(self, msg: Header) -> None:
+        stamp = cv.time_ns(msg.stamp)
+        self._stop_stamps = [*self._stop_stamps[-KEEP_STAMPS + 1 :], stamp]
+        self._follower.mark_stop(stamp)
+        self._flush_events()
 
     # -- simulation ------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -208,7 +221,8 @@ class FakeRobotNode(Node):
             values,
             NODE_NAME,
         )
-        if event.state != "idle" and not (event.state == "executing" and "elapsed_s" in values):
+        periodic = "elapsed_s" in values or (event.state == "stopped" and "plan" not in values)
+        if event.state != "idle" and not periodic:
             figures = ", ".join(
                 f"{k} {v:.4g}" for k, v in event.values.items() if isinstance(v, float)
             )

@@ -40,12 +40,14 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from mobman_ros.core import kernels
 from mobman_ros.core.errors import PlanningInputError
+from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.handover import scenario_from_state
 from mobman_ros.core.optimizers.base import GenerationRecord
 from mobman_ros.core.planner import PlanResult, plan_scenario
@@ -63,6 +65,8 @@ from mobman_ros.nodes.parameters import (
     planner_settings,
     planner_specs,
 )
+from mobman_ros.nodes.safety import Action, SafetyMonitor, StopRecord, Verdict
+from mobman_ros.nodes.safety_parameters import safety_settings, safety_specs
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
 from mobman_ros.nodes.worker import LatestRequestWorker, Request
 
@@ -72,6 +76,8 @@ STATUS_INPUTS = f"{NODE_NAME}: inputs"
 STATUS_ROBOT_STATE = f"{NODE_NAME}: robot state"
 STATE_ERROR_PERIOD_S = 1.0  # at most one robot-state ERROR a second (odom arrives at 50 Hz)
 STATUS_STATE = f"{NODE_NAME}: state"
+STATUS_SAFETY = f"{NODE_NAME}: safety"
+SAFETY_PERIOD_S = 0.02  # how often a pending detour's deadline is checked
 PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
 HEARTBEAT_PERIOD_S = 1.0
 # GIL switch interval of the process (Python's default 5 ms). The planning thread is busy
@@ -84,6 +90,9 @@ LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
 )
 VOLATILE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+STOP_ANNOUNCEMENTS = QoSProfile(
+    depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 
 
 @dataclass(frozen=True)
@@ -179,6 +188,12 @@ class PlannerNode(Node):
         )
         self.create_service(Trigger, "~/replan", self._guard(self._on_replan), callback_group=group)
         self.create_service(Trigger, "~/cancel", self._guard(self._on_cancel), callback_group=group)
+        # safe execution (msg_docs/safety.md): the decisions are nodes/safety.py's
+        self._safety_values = declare(self, safety_specs())
+        self._detour: tuple[int, Verdict] | None = None  # (request id, pending DETOUR verdict)
+        self._stop_pub = self.create_publisher(Header, "stop_plans", STOP_ANNOUNCEMENTS)
+        self.create_service(Trigger, "~/stop", self._guard(self._on_stop), callback_group=group)
+        self.create_timer(SAFETY_PERIOD_S, self._guard(self._safety_tick), callback_group=group)
         self._worker = LatestRequestWorker(
             self._plan_request, self._on_worker_error, warm_up=self._warm_up
         )
@@ -251,8 +266,7 @@ class PlannerNode(Node):
             path, replan = self._last_path, self._settings.replan_on_obstacles
         self._report(STATUS_INPUTS, "OK", f"{what}; {count} obstacle(s)", {"obstacles": count})
         self._publish_markers(self._timeline.last)
-        if replan and path is not None:
-            self._submit("obstacles", None)
+        self._watch_obstacles(replan and path is not None)
 
     def _on_odom(self, msg: Odometry) -> None:
         with self._lock:
@@ -498,6 +512,8 @@ class PlannerNode(Node):
             if stamp is None:
                 stamp = self._now_ns() + int(settings.start_lead * NS)
             record = PublishedPlan(stamp, plan, *wheel_motion)
+            if not self._safety_admits(request, record):
+                return
             with self._lock:
                 self._timeline.add(record)
             for publisher, msg in messages:
@@ -541,6 +557,7 @@ class PlannerNode(Node):
             f"request {request.id} failed: {reason}",
             {"request": request.id, "source": request.source},
         )
+        self._replan_failed(request, reason)
 
     def _stopped(self, request: Request) -> None:
         reason = self._worker.stop_reason(request.id)
@@ -600,6 +617,156 @@ class PlannerNode(Node):
 
     def _guard(self, callback):
         return guarded(callback, self.get_logger())
+
+    # -- safety (msg_docs/safety.md; decisions in nodes/safety.py) ----------------------------
+    def _monitor(self) -> SafetyMonitor:
+        settings = self._settings
+        values = safety_settings(
+            self._safety_values, settings.template.output_dt, settings.start_lead
+        )
+        return SafetyMonitor(settings.template.robot, values)
+
+    def _watch_obstacles(self, may_replan: bool) -> None:
+        """An obstacle change: check the rest of the running plan, detour or stop."""
+        now = self._now_ns()
+        monitor = self._monitor()
+        with self._lock:
+            obstacles = ObstacleSet(self._obstacles.polygons())
+            handover = now + int(self._settings.handover_delay * NS) if may_replan else None
+            verdict = monitor.on_obstacles(self._timeline, obstacles, now, handover)
+        planning = self._worker.running is not None
+        if verdict.action is Action.DETOUR:
+            request = self._submit("obstacles", None)
+            with self._lock:
+                self._detour = (request.id, verdict)
+        elif verdict.action in (Action.STOP, Action.EMERGENCY_STOP):
+            self._publish_stop(verdict.stop, verdict.action.value)
+        elif may_replan and planning:
+            self._submit("obstacles", None)  # the plan being made must see the change
+        self._report_verdict(verdict, now)
+
+    def _safety_admits(self, request: Request, record: PublishedPlan) -> bool:
+        """Called under the worker lock before a plan is published: while a detour is
+        pending, a plan is published only if it takes over in time, collision-free."""
+        with self._lock:
+            pending = self._detour
+            if pending is None:
+                return True
+            obstacles = ObstacleSet(self._obstacles.polygons())
+        monitor = self._monitor()
+        deadline = pending[1].detour_deadline_ns
+        if monitor.on_detour_published(record, obstacles, deadline):
+            with self._lock:
+                self._detour = None
+            verdict = Verdict(
+                Action.DETOUR,
+                "OK",
+                f"detour: plan {cv.stamp_text(record.stamp_ns)} (request {request.id}) takes "
+                "over, collision-free (swept)",
+            )
+            self._report_verdict(verdict, self._now_ns())
+            return True
+        self._stop_now("the new plan is late or meets an obstacle (swept)")
+        return False
+
+    def _safety_tick(self) -> None:
+        """Publish the stop plan when a pending detour has not taken over by its deadline."""
+        now = self._now_ns()
+        with self._lock:
+            pending = self._detour
+        if pending is None or now < pending[1].detour_deadline_ns:
+            return
+        self._stop_now("no collision-free detour took over in time")
+
+    def _stop_now(self, why: str) -> None:
+        now = self._now_ns()
+        with self._lock:
+            obstacles = ObstacleSet(self._obstacles.polygons())
+            self._detour = None
+            if not self._timeline.busy(now):
+                return
+            contact = self._monitor().contact(self._timeline, obstacles, now)
+            verdict = self._monitor().stop_before(self._timeline, obstacles, now, contact, why)
+        self._publish_stop(verdict.stop, verdict.action.value)
+        self._report_verdict(verdict, now)
+
+    def _replan_failed(self, request: Request, reason: str) -> None:
+        now = self._now_ns()
+        with self._lock:
+            obstacles = ObstacleSet(self._obstacles.polygons())
+            self._detour = None
+            verdict = self._monitor().on_replan_failed(self._timeline, obstacles, now, reason)
+        if verdict.action is Action.IDLE:
+            return
+        if verdict.action in (Action.STOP, Action.EMERGENCY_STOP):
+            self._publish_stop(verdict.stop, verdict.action.value)
+        self._report_verdict(verdict, now)
+
+    def _on_stop(self, _request: Trigger.Request, response: Trigger.Response):
+        now = self._now_ns()
+        cancelled = self._worker.cancel()
+        with self._lock:
+            self._detour = None
+            busy = self._timeline.busy(now)
+            stop = None
+            if busy:
+                stamp = now + int(self._monitor().settings.stop_lead * NS)
+                stop = self._monitor().stop_at(self._timeline, stamp)
+        if stop is None:
+            response.success = True
+            response.message = "nothing to stop: no plan is running (the robot is at rest)"
+            if cancelled:
+                response.message += f"; cancelled request {', '.join(map(str, cancelled))}"
+            return response
+        self._publish_stop(stop, "stop")
+        x, y, heading = (float(v) for v in stop.rest_pose[:3])
+        response.success = True
+        response.message = (
+            f"stop plan {cv.stamp_text(stop.stamp_ns)} published: at rest in "
+            f"{(stop.rest_ns - now) / NS:.3f} s (at {cv.stamp_text(stop.rest_ns)}) at "
+            f"x={x:.3f} y={y:.3f} heading={heading:.4f}"
+        )
+        verdict = Verdict(Action.STOP, "WARN", f"stop: requested by ~/stop; {response.message}")
+        self._report_verdict(verdict, now, stop)
+        return response
+
+    def _publish_stop(self, stop: StopRecord | None, kind: str) -> None:
+        """Publish a stop plan (it replaces every plan stamped at or after it) and announce
+        its stamp on ``stop_plans``; the worker's requests are cancelled first."""
+        if stop is None:
+            return
+        robot, frame = self._settings.template.robot, self._settings.frame_id
+        wheel_motion = cv.wheel_motion(stop.plan, robot, stop.wheel_angles)
+        messages = (
+            (self._base_pub, cv.base_trajectory_msg(stop.plan, stop.stamp_ns, frame)),
+            (self._path_pub, cv.planned_path_msg(stop.plan, stop.stamp_ns, frame)),
+            (self._arm_pub, cv.arm_trajectory_msg(stop.plan, stop.stamp_ns, frame)),
+            (
+                self._wheel_pub,
+                cv.wheel_trajectory_msg(stop.plan, robot, stop.stamp_ns, frame, stop.wheel_angles),
+            ),
+        )
+        record = PublishedPlan(stop.stamp_ns, stop.plan, *wheel_motion)
+        with self._worker.lock:
+            self._worker.cancel()
+            with self._lock:
+                self._detour = None
+                self._timeline.add(record)
+            self._stop_pub.publish(Header(stamp=cv.time_msg(stop.stamp_ns), frame_id=frame))
+            for publisher, msg in messages:
+                publisher.publish(msg)
+        self._publish_markers(record)
+        self.get_logger().info(f"{kind}: stop plan {cv.stamp_text(stop.stamp_ns)} published")
+
+    def _report_verdict(self, verdict: Verdict, now: int, stop: StopRecord | None = None) -> None:
+        stop = stop or verdict.stop
+        values = {"action": verdict.action.value}
+        if verdict.contact_ns is not None:
+            values["contact_in_s"] = (verdict.contact_ns - now) / NS
+        if stop is not None:
+            values.update(stop.values())
+            values["stop_plan"] = cv.stamp_text(stop.stamp_ns)
+        self._report(STATUS_SAFETY, verdict.level, verdict.reason, values)
 
     def destroy_node(self) -> None:
         self._worker.stop()

@@ -80,3 +80,15 @@ class PlanTimeline:
         if record is None:
             raise LookupError("no plan has been published")
         return record.state(time_ns)
+
+    def schedule(self, time_ns: int) -> list[tuple[PublishedPlan, int, int]]:
+        """What the robot executes from ``time_ns`` on: ``(plan, from_ns, to_ns)`` in order,
+        each plan from its stamp (or ``time_ns``) until the next one's stamp (or its end)."""
+        out = []
+        for k, record in enumerate(self._plans):
+            end = self._plans[k + 1].stamp_ns if k + 1 < len(self._plans) else record.end_ns
+            end = min(end, record.end_ns)
+            start = max(record.stamp_ns, time_ns)
+            if start < end:
+                out.append((record, start, end))
+        return out

@@ -16,8 +16,9 @@ lateral speed is the running plan's times ``sdot``) and the end effector on its 
 bounds hold because the positions are the running plan's. The shortest D whose actuator
 torques (inverse dynamics, eqs 3-14 and 7-9) stay within ``torque_fraction`` of the torque
 bounds at every point of a fine grid is found by a vectorised search over candidate
-durations, then bisection. When the running plan reaches its own end (at rest) sooner than
-any such stop, the stop is the rest of the running plan (``s = t0 + tau``).
+durations, then a finer batch between the two that bracket it. When the running plan
+reaches its own end (at rest) sooner than any such stop, the stop is the rest of the
+running plan (``s = t0 + tau``).
 """
 
 from __future__ import annotations
@@ -34,10 +35,11 @@ from mobman_ros.core.trajectories import interpolate_quintic, sample_times
 
 # Points of the fine grid on which every candidate duration's torques are checked.
 CHECK_POINTS = 64
-# Candidate durations of the first, vectorised search (geometric between the bounds), and
-# bisection steps after it.
+# Candidate durations of the first, vectorised search (geometric between the bounds, about
+# 12 % apart), and of the refinement between the last infeasible and the first feasible one
+# (about 0.4 % apart).
 CANDIDATES = 48
-BISECTIONS = 12
+REFINEMENT = 30
 # A re-timed stop is sampled at least this many times (finer than output_dt when short).
 STOP_SAMPLES = 20
 # Shortest stop considered, s (below it the samples cannot describe the motion).
@@ -120,15 +122,11 @@ def shortest_stop_duration(
     k = int(np.argmax(ok))  # the shortest feasible candidate
     if k == 0:
         return float(candidates[0]), float(ratio[0])
-    low, high, high_ratio = float(candidates[k - 1]), float(candidates[k]), float(ratio[k])
-    for _ in range(BISECTIONS):
-        middle = 0.5 * (low + high)
-        r = float(_torque_ratio(plan, robot, t0, np.array([middle]))[0])
-        if r <= torque_fraction:
-            high, high_ratio = middle, r
-        else:
-            low = middle
-    return high, high_ratio
+    # refine between the last infeasible and the first feasible candidate, in one batch
+    fine = np.linspace(candidates[k - 1], candidates[k], REFINEMENT + 2)[1:]
+    fine_ratio = _torque_ratio(plan, robot, t0, fine)
+    j = int(np.argmax(fine_ratio <= torque_fraction))
+    return float(fine[j]), float(fine_ratio[j])
 
 
 def stop_plan(

@@ -78,6 +78,8 @@ STATE_ERROR_PERIOD_S = 1.0  # at most one robot-state ERROR a second (odom arriv
 STATUS_STATE = f"{NODE_NAME}: state"
 STATUS_SAFETY = f"{NODE_NAME}: safety"
 SAFETY_PERIOD_S = 0.02  # how often a pending detour's deadline is checked
+# A stop plan must be out this long before its stamp, else it is made again for a later one.
+STOP_DELIVERY_S = 0.05
 PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
 HEARTBEAT_PERIOD_S = 1.0
 # GIL switch interval of the process (Python's default 5 ms). The planning thread is busy
@@ -138,6 +140,7 @@ class PlannerNode(Node):
         super().__init__(NODE_NAME)
         self._specs = planner_specs()
         self._settings: PlannerSettings = planner_settings(declare(self, self._specs))
+        self._safety_values = declare(self, safety_specs())  # read-only, msg_docs/safety.md
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -189,7 +192,6 @@ class PlannerNode(Node):
         self.create_service(Trigger, "~/replan", self._guard(self._on_replan), callback_group=group)
         self.create_service(Trigger, "~/cancel", self._guard(self._on_cancel), callback_group=group)
         # safe execution (msg_docs/safety.md): the decisions are nodes/safety.py's
-        self._safety_values = declare(self, safety_specs())
         self._detour: tuple[int, Verdict] | None = None  # (request id, pending DETOUR verdict)
         self._stop_pub = self.create_publisher(Header, "stop_plans", STOP_ANNOUNCEMENTS)
         self.create_service(Trigger, "~/stop", self._guard(self._on_stop), callback_group=group)
@@ -636,11 +638,14 @@ class PlannerNode(Node):
             verdict = monitor.on_obstacles(self._timeline, obstacles, now, handover)
         planning = self._worker.running is not None
         if verdict.action is Action.DETOUR:
-            request = self._submit("obstacles", None)
-            with self._lock:
-                self._detour = (request.id, verdict)
+            with self._worker.lock:  # pending before the detour can be published
+                request = self._submit("obstacles", None)
+                with self._lock:
+                    self._detour = (request.id, verdict)
         elif verdict.action in (Action.STOP, Action.EMERGENCY_STOP):
-            self._publish_stop(verdict.stop, verdict.action.value)
+            stop = self._publish_stop(verdict.stop, verdict.action.value)
+            self._report_verdict(verdict, now, stop)
+            return
         elif may_replan and planning:
             self._submit("obstacles", None)  # the plan being made must see the change
         self._report_verdict(verdict, now)
@@ -687,8 +692,7 @@ class PlannerNode(Node):
                 return
             contact = self._monitor().contact(self._timeline, obstacles, now)
             verdict = self._monitor().stop_before(self._timeline, obstacles, now, contact, why)
-        self._publish_stop(verdict.stop, verdict.action.value)
-        self._report_verdict(verdict, now)
+        self._report_verdict(verdict, now, self._publish_stop(verdict.stop, verdict.action.value))
 
     def _replan_failed(self, request: Request, reason: str) -> None:
         now = self._now_ns()
@@ -698,9 +702,10 @@ class PlannerNode(Node):
             verdict = self._monitor().on_replan_failed(self._timeline, obstacles, now, reason)
         if verdict.action is Action.IDLE:
             return
+        stop = None
         if verdict.action in (Action.STOP, Action.EMERGENCY_STOP):
-            self._publish_stop(verdict.stop, verdict.action.value)
-        self._report_verdict(verdict, now)
+            stop = self._publish_stop(verdict.stop, verdict.action.value)
+        self._report_verdict(verdict, now, stop)
 
     def _on_stop(self, _request: Trigger.Request, response: Trigger.Response):
         now = self._now_ns()
@@ -718,7 +723,7 @@ class PlannerNode(Node):
             if cancelled:
                 response.message += f"; cancelled request {', '.join(map(str, cancelled))}"
             return response
-        self._publish_stop(stop, "stop")
+        stop = self._publish_stop(stop, "stop")
         x, y, heading = (float(v) for v in stop.rest_pose[:3])
         response.success = True
         response.message = (
@@ -730,11 +735,21 @@ class PlannerNode(Node):
         self._report_verdict(verdict, now, stop)
         return response
 
-    def _publish_stop(self, stop: StopRecord | None, kind: str) -> None:
+    def _publish_stop(self, stop: StopRecord | None, kind: str) -> StopRecord | None:
         """Publish a stop plan (it replaces every plan stamped at or after it) and announce
-        its stamp on ``stop_plans``; the worker's requests are cancelled first."""
+        its stamp on ``stop_plans``; the worker's requests are cancelled first. A stop whose
+        stamp is nearer than STOP_DELIVERY_S is made again, ``stop_lead`` from now. Returns
+        the stop published."""
         if stop is None:
-            return
+            return None
+        now = self._now_ns()
+        if now + int(STOP_DELIVERY_S * NS) > stop.stamp_ns:
+            monitor = self._monitor()
+            fraction = stop.plan.metrics.get("torque_fraction")
+            with self._lock:
+                stop = monitor.stop_at(
+                    self._timeline, now + int(monitor.settings.stop_lead * NS), fraction
+                )
         robot, frame = self._settings.template.robot, self._settings.frame_id
         wheel_motion = cv.wheel_motion(stop.plan, robot, stop.wheel_angles)
         messages = (
@@ -757,6 +772,7 @@ class PlannerNode(Node):
                 publisher.publish(msg)
         self._publish_markers(record)
         self.get_logger().info(f"{kind}: stop plan {cv.stamp_text(stop.stamp_ns)} published")
+        return stop
 
     def _report_verdict(self, verdict: Verdict, now: int, stop: StopRecord | None = None) -> None:
         stop = stop or verdict.stop

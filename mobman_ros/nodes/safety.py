@@ -51,7 +51,7 @@ class SafetySettings:
     handover, s."""
 
     margin: float = 0.05
-    stop_lead: float = 0.05
+    stop_lead: float = 0.1
     torque_fraction: float = 0.9
     output_dt: float = 0.05
     start_lead: float = 0.2
@@ -190,11 +190,12 @@ class SafetyMonitor:
                 f"(swept footprint, margin {self.settings.margin:g} m)",
             )
         ahead = (contact - now_ns) / NS
-        if handover_ns is not None:
+        deadline = None if handover_ns is None else handover_ns - int(
+            round(self.settings.start_lead * NS)
+        )
+        if deadline is not None and deadline > now_ns and contact > handover_ns:
             late = self.stop_at(timeline, handover_ns)
-            deadline = handover_ns - int(round(self.settings.start_lead * NS))
-            clear = contact > handover_ns and self.stop_contact(late, obstacles) is None
-            if deadline > now_ns and clear:
+            if self.stop_contact(late, obstacles) is None:
                 return Verdict(
                     Action.DETOUR,
                     "WARN",
@@ -217,10 +218,11 @@ class SafetyMonitor:
         """STOP when a stop starting now rests clear of the obstacles, else EMERGENCY_STOP
         (the fastest stop). ``why`` starts the reason."""
         stamp = now_ns + int(round(self.settings.stop_lead * NS))
-        stop = self.stop_at(timeline, stamp)
         ahead = "" if contact is None else f" (contact in {(contact - now_ns) / NS:.2f} s)"
-        reachable = contact is None or contact > stamp
-        if reachable and self.stop_contact(stop, obstacles) is None:
+        stop = None
+        if contact is None or contact > stamp:  # else it is on the robot already
+            stop = self.stop_at(timeline, stamp)
+        if stop is not None and self.stop_contact(stop, obstacles) is None:
             return Verdict(
                 Action.STOP,
                 "WARN",

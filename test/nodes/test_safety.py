@@ -71,7 +71,7 @@ def test_close_ahead_stops_before_it(setup):
     verdict = monitor.on_obstacles(timeline, obstacles, now, now + NS)
     assert verdict.action is Action.STOP and verdict.level == "WARN"
     stop = verdict.stop
-    assert stop.stamp_ns == now + int(0.05 * NS)
+    assert stop.stamp_ns == now + int(monitor.settings.stop_lead * NS)
     assert stop.rest_ns < verdict.contact_ns
     assert monitor.stop_contact(stop, obstacles) is None
     r = scenario.robot

@@ -19,6 +19,7 @@ TITLES = {
     "fake_robot": "fake robot refusals",
     "recorder_burst": "recorder burst",
     "recorder_kill": "recorder SIGKILL",
+    "safe_execution": "safe execution",
 }
 
 
@@ -76,7 +77,25 @@ def describe(kind: str, f: dict) -> str:
             f"old), lost older than max_loss_s {f.get('max_loss_s')} s: "
             f"{f.get('lost_older_than_max_loss')}"
         )
+    if kind == "safe_execution":
+        return safe_execution_line(f)
     return json.dumps(f)
+
+
+def safe_execution_line(f: dict) -> str:
+    """Issue 10's figures: obstacle trials by outcome, closest approach, ~/stop, on-robot."""
+    trials = f.get("obstacle_trials", [])
+    stops = f.get("stop_trials", [])
+    slack = [t["stated_rest_in_s"] for t in stops if "stated_rest_in_s" in t]
+    on_robot = f.get("on_robot", {})
+    return (
+        f"{len(trials)} obstacle trials (seed {f.get('seed')}): {f.get('detours')} ended "
+        f"executing a detour, {f.get('stops')} at rest after a stop plan; swept odom steps "
+        f"overlapping the obstacle {f.get('overlapping_steps')}; closest approach "
+        f"{f.get('closest_approach_m', float('nan')):.3f} m; ~/stop {len(stops)} calls, stated "
+        f"rest in {min(slack, default=0):.2f}-{max(slack, default=0):.2f} s, at rest by then "
+        f"in all; obstacle on the robot: {on_robot.get('decision')}; crashes {f.get('crashes')}"
+    )
 
 
 def summary(records: dict[str, dict]) -> list[tuple[str, str]]:
@@ -132,6 +151,14 @@ def summary(records: dict[str, dict]) -> list[tuple[str, str]]:
             f"({kill['messages_lost']} younger, of {kill['messages_sent']}){ki}"
         )
     rows.append(("messages lost (recorder)", "; ".join(lost) or "-"))
+    safe, sa = pick("safe_execution")
+    if safe:
+        rows.append((
+            "obstacle dropped on the route",
+            f"{len(safe.get('obstacle_trials', []))} trials{sa}: {safe.get('detours')} detour, "
+            f"{safe.get('stops')} at rest; overlaps {safe.get('overlapping_steps')}; closest "
+            f"{safe.get('closest_approach_m', float('nan')):.3f} m",
+        ))  # fmt: skip
     return rows
 
 

@@ -171,3 +171,50 @@ def test_handover_switches_at_the_stamp_without_a_jump(paper):
     np.testing.assert_allclose(
         forward_kinematics(robot, follower.state.q), waypoints[-1], atol=0.01
     )
+
+
+def test_a_stop_plan_is_executed_and_reported_stopping_then_stopped(paper):
+    from mobman_ros.core.stopping import stop_plan
+
+    scenario, plan = paper
+    robot = scenario.robot
+    follower = PlanFollower(robot, plan.q[0], T0)
+    follower.offer(executable(plan, robot, T0 + TICK))
+    run(follower, T0 + TICK + 2 * NS)
+    # the planner's stop of the running plan, 2 s in, with the wheel angles the robot has then
+    stop = stop_plan(plan, robot, 2.0, scenario.output_dt, 0.9)
+    wheels = follower.state.wheel_angles.copy()
+    stamp = T0 + TICK + 2 * NS
+    assert follower.time_ns == stamp
+    stopping = executable(stop.plan, robot, stamp, wheels)
+    stopping.stop = True
+    follower.events.clear()
+    follower.offer(stopping)
+    run(follower, stamp + NS)
+    states = [e.state for e in follower.events]
+    assert states[:3] == ["queued", "preempted", "stopping"], states
+    assert states[-1] == "stopped"
+    final = follower.events[-1]
+    assert final.values["x"] == pytest.approx(stop.rest_pose[0], abs=1e-3)
+    assert final.values["y"] == pytest.approx(stop.rest_pose[1], abs=1e-3)
+    assert np.all(follower.state.twist == 0.0) and follower.current is None
+    assert follower.status().state == "stopped"
+
+
+def test_a_stop_announced_after_the_plan_started_still_reports_stopping(paper):
+    from mobman_ros.core.stopping import stop_plan
+
+    scenario, plan = paper
+    robot = scenario.robot
+    follower = PlanFollower(robot, plan.q[0], T0)
+    follower.offer(executable(plan, robot, T0 + TICK))
+    run(follower, T0 + TICK + NS)
+    stop = stop_plan(plan, robot, 1.0, scenario.output_dt, 0.9)
+    stamp = follower.time_ns
+    follower.offer(executable(stop.plan, robot, stamp, follower.state.wheel_angles.copy()))
+    run(follower, stamp + TICK)
+    follower.events.clear()
+    follower.mark_stop(stamp)
+    assert [e.state for e in follower.events] == ["stopping"]
+    run(follower, stamp + NS)
+    assert follower.events[-1].state == "stopped"

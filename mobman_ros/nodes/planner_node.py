@@ -23,6 +23,7 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,8 +79,10 @@ STATE_ERROR_PERIOD_S = 1.0  # at most one robot-state ERROR a second (odom arriv
 STATUS_STATE = f"{NODE_NAME}: state"
 STATUS_SAFETY = f"{NODE_NAME}: safety"
 SAFETY_PERIOD_S = 0.02  # how often a pending detour's deadline is checked
-# A stop plan must be out this long before its stamp, else it is made again for a later one.
-STOP_DELIVERY_S = 0.05
+# A stop plan must be out this long before its stamp, else it is made again with twice the
+# lead (the machine is slow now), at most STOP_ATTEMPTS times; the last one goes out anyway.
+STOP_DELIVERY_S = 0.005
+STOP_ATTEMPTS = 4
 PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
 HEARTBEAT_PERIOD_S = 1.0
 # GIL switch interval of the process (Python's default 5 ms). The planning thread is busy
@@ -266,9 +269,9 @@ class PlannerNode(Node):
         with self._lock:
             count = len(self._obstacles.polygons())
             path, replan = self._last_path, self._settings.replan_on_obstacles
+        self._watch_obstacles(replan and path is not None)  # first: a stop may be due
         self._report(STATUS_INPUTS, "OK", f"{what}; {count} obstacle(s)", {"obstacles": count})
         self._publish_markers(self._timeline.last)
-        self._watch_obstacles(replan and path is not None)
 
     def _on_odom(self, msg: Odometry) -> None:
         with self._lock:
@@ -643,8 +646,7 @@ class PlannerNode(Node):
                 with self._lock:
                     self._detour = (request.id, verdict)
         elif verdict.action in (Action.STOP, Action.EMERGENCY_STOP):
-            stop = self._publish_stop(verdict.stop, verdict.action.value)
-            self._report_verdict(verdict, now, stop)
+            self._publish_verdict_stop(verdict, now)
             return
         elif may_replan and planning:
             self._submit("obstacles", None)  # the plan being made must see the change
@@ -692,7 +694,7 @@ class PlannerNode(Node):
                 return
             contact = self._monitor().contact(self._timeline, obstacles, now)
             verdict = self._monitor().stop_before(self._timeline, obstacles, now, contact, why)
-        self._report_verdict(verdict, now, self._publish_stop(verdict.stop, verdict.action.value))
+        self._publish_verdict_stop(verdict, now)
 
     def _replan_failed(self, request: Request, reason: str) -> None:
         now = self._now_ns()
@@ -702,10 +704,10 @@ class PlannerNode(Node):
             verdict = self._monitor().on_replan_failed(self._timeline, obstacles, now, reason)
         if verdict.action is Action.IDLE:
             return
-        stop = None
         if verdict.action in (Action.STOP, Action.EMERGENCY_STOP):
-            stop = self._publish_stop(verdict.stop, verdict.action.value)
-        self._report_verdict(verdict, now, stop)
+            self._publish_verdict_stop(verdict, now)
+            return
+        self._report_verdict(verdict, now)
 
     def _on_stop(self, _request: Trigger.Request, response: Trigger.Response):
         now = self._now_ns()
@@ -723,7 +725,11 @@ class PlannerNode(Node):
             if cancelled:
                 response.message += f"; cancelled request {', '.join(map(str, cancelled))}"
             return response
-        stop = self._publish_stop(stop, "stop")
+        def later(time_ns: int, lead_s: float) -> StopRecord:
+            with self._lock:
+                return self._monitor().stop_at(self._timeline, time_ns + int(lead_s * NS))
+
+        stop = self._publish_stop(stop, "stop", later)
         x, y, heading = (float(v) for v in stop.rest_pose[:3])
         response.success = True
         response.message = (
@@ -735,21 +741,58 @@ class PlannerNode(Node):
         self._report_verdict(verdict, now, stop)
         return response
 
-    def _publish_stop(self, stop: StopRecord | None, kind: str) -> StopRecord | None:
+    def _publish_verdict_stop(self, verdict: Verdict, decided_ns: int) -> None:
+        """Publish a STOP or EMERGENCY_STOP verdict's stop and report the verdict; one that
+        could not be out in time is decided again (it may need to stop at once)."""
+        final = [verdict]
+
+        def again(time_ns: int, lead_s: float) -> StopRecord:
+            monitor = self._monitor()
+            with self._lock:
+                obstacles = ObstacleSet(self._obstacles.polygons())
+                contact = monitor.contact(self._timeline, obstacles, time_ns)
+                final[0] = monitor.stop_before(
+                    self._timeline, obstacles, time_ns, contact, verdict.why, lead_s
+                )
+            return final[0].stop
+
+        stop = self._publish_stop(verdict.stop, verdict.action.value, again)
+        self._report_verdict(final[0], decided_ns, stop)
+
+    def _publish_stop(
+        self, stop: StopRecord | None, kind: str, again: Callable[[int, float], StopRecord]
+    ) -> StopRecord | None:
         """Publish a stop plan (it replaces every plan stamped at or after it) and announce
-        its stamp on ``stop_plans``; the worker's requests are cancelled first. A stop whose
-        stamp is nearer than STOP_DELIVERY_S is made again, ``stop_lead`` from now. Returns
-        the stop published."""
+        its stamp on ``stop_plans``; the worker's requests are cancelled first. A stop that
+        cannot be out STOP_DELIVERY_S before its stamp is replaced by ``again(now, lead)``
+        with twice the lead. Returns the stop published."""
         if stop is None:
             return None
-        now = self._now_ns()
-        if now + int(STOP_DELIVERY_S * NS) > stop.stamp_ns:
-            monitor = self._monitor()
-            fraction = stop.plan.metrics.get("torque_fraction")
-            with self._lock:
-                stop = monitor.stop_at(
-                    self._timeline, now + int(monitor.settings.stop_lead * NS), fraction
-                )
+        frame = self._settings.frame_id
+        lead = self._monitor().settings.stop_lead
+        for attempt in range(STOP_ATTEMPTS):
+            messages, record = self._stop_messages(stop)
+            with self._worker.lock:
+                now = self._now_ns()
+                late = now + int(STOP_DELIVERY_S * NS) > stop.stamp_ns
+                if late and attempt + 1 < STOP_ATTEMPTS:
+                    lead *= 2.0
+                    stop = again(now, lead)
+                    continue
+                self._worker.cancel()
+                with self._lock:
+                    self._detour = None
+                    self._timeline.add(record)
+                self._stop_pub.publish(Header(stamp=cv.time_msg(stop.stamp_ns), frame_id=frame))
+                for publisher, msg in messages:
+                    publisher.publish(msg)
+                break
+        self._publish_markers(record)
+        self.get_logger().info(f"{kind}: stop plan {cv.stamp_text(stop.stamp_ns)} published")
+        return stop
+
+    def _stop_messages(self, stop: StopRecord) -> tuple[tuple, PublishedPlan]:
+        """The four messages of a stop plan and its timeline record."""
         robot, frame = self._settings.template.robot, self._settings.frame_id
         wheel_motion = cv.wheel_motion(stop.plan, robot, stop.wheel_angles)
         messages = (
@@ -761,18 +804,7 @@ class PlannerNode(Node):
                 cv.wheel_trajectory_msg(stop.plan, robot, stop.stamp_ns, frame, stop.wheel_angles),
             ),
         )
-        record = PublishedPlan(stop.stamp_ns, stop.plan, *wheel_motion)
-        with self._worker.lock:
-            self._worker.cancel()
-            with self._lock:
-                self._detour = None
-                self._timeline.add(record)
-            self._stop_pub.publish(Header(stamp=cv.time_msg(stop.stamp_ns), frame_id=frame))
-            for publisher, msg in messages:
-                publisher.publish(msg)
-        self._publish_markers(record)
-        self.get_logger().info(f"{kind}: stop plan {cv.stamp_text(stop.stamp_ns)} published")
-        return stop
+        return messages, PublishedPlan(stop.stamp_ns, stop.plan, *wheel_motion)
 
     def _report_verdict(self, verdict: Verdict, now: int, stop: StopRecord | None = None) -> None:
         stop = stop or verdict.stop

@@ -60,7 +60,8 @@ class SafetySettings:
 @dataclass(frozen=True)
 class StopRecord:
     """A stop ready to publish: plan, stamp (ns), wheel angles (2,) at its start, when (ns)
-    and where (q (6,)) the robot rests, and the torque share it uses."""
+    and where (q (6,)) the robot rests, the torque share it uses (peak on its grid) and the
+    share it may use."""
 
     plan: object  # mobman_ros.core.plan.Plan
     stamp_ns: int
@@ -68,6 +69,7 @@ class StopRecord:
     rest_ns: int
     rest_pose: np.ndarray
     peak_torque_ratio: float
+    torque_fraction: float = 1.0
 
     def values(self) -> dict:
         x, y, heading = (float(v) for v in self.rest_pose[:3])
@@ -93,6 +95,7 @@ class Verdict:
     contact_ns: int | None = None
     stop: StopRecord | None = None
     detour_deadline_ns: int | None = None
+    why: str = ""  # for a stop: the cause, to decide again with (SafetyMonitor.stop_before)
 
 
 class SafetyMonitor:
@@ -158,7 +161,7 @@ class SafetyMonitor:
         q, _, wheels = record.state(time_ns)
         if elapsed <= 0.0 or elapsed >= record.plan.duration:
             plan = hold_plan(self.robot, q, self.settings.output_dt)
-            return StopRecord(plan, time_ns, wheels, time_ns, q, 0.0)
+            return StopRecord(plan, time_ns, wheels, time_ns, q, 0.0, fraction)
         stop = stop_plan(record.plan, self.robot, elapsed, self.settings.output_dt, fraction)
         return StopRecord(
             stop.plan,
@@ -167,6 +170,7 @@ class SafetyMonitor:
             time_ns + int(round(stop.duration * NS)),
             stop.rest_pose,
             stop.peak_torque_ratio,
+            fraction,
         )
 
     # -- decisions -----------------------------------------------------------------------
@@ -214,24 +218,35 @@ class SafetyMonitor:
         now_ns: int,
         contact: int | None,
         why: str,
+        lead_s: float | None = None,
     ) -> Verdict:
-        """STOP when a stop starting now rests clear of the obstacles, else EMERGENCY_STOP
-        (the fastest stop). ``why`` starts the reason."""
-        stamp = now_ns + int(round(self.settings.stop_lead * NS))
+        """STOP with the first of these stops that rests clear of the obstacles: starting
+        ``lead_s`` (default ``stop_lead``) from now within ``torque_fraction`` of the torque
+        bounds, then with all of them, then the same two starting a quarter of that from now;
+        else EMERGENCY_STOP with the last (the fastest, soonest). ``why`` starts the reason."""
+        lead = self.settings.stop_lead if lead_s is None else lead_s
         ahead = "" if contact is None else f" (contact in {(contact - now_ns) / NS:.2f} s)"
-        stop = None
-        if contact is None or contact > stamp:  # else it is on the robot already
-            stop = self.stop_at(timeline, stamp)
-        if stop is not None and self.stop_contact(stop, obstacles) is None:
-            return Verdict(
-                Action.STOP,
-                "WARN",
-                f"stop: {why} before the obstacle{ahead}; at rest in "
-                f"{(stop.rest_ns - now_ns) / NS:.2f} s, clear of it",
-                contact,
-                stop,
-            )
-        fastest = self.stop_at(timeline, stamp, torque_fraction=1.0)
+        tries = [
+            (now_ns + int(round(k * lead * NS)), fraction)
+            for k in (1.0, 0.25)
+            for fraction in (None, 1.0)
+        ]
+        for stamp, fraction in tries:
+            if contact is not None and contact <= stamp:
+                continue  # the robot would be at the obstacle before this stop starts
+            stop = self.stop_at(timeline, stamp, fraction)
+            if self.stop_contact(stop, obstacles) is None:
+                bounds = "" if fraction is None else " with all of the torque bounds"
+                return Verdict(
+                    Action.STOP,
+                    "WARN",
+                    f"stop{bounds}: {why} before the obstacle{ahead}; at rest in "
+                    f"{(stop.rest_ns - now_ns) / NS:.2f} s, clear of it",
+                    contact,
+                    stop,
+                    why=why,
+                )
+        fastest = self.stop_at(timeline, tries[-1][0], torque_fraction=1.0)
         return Verdict(
             Action.EMERGENCY_STOP,
             "ERROR",
@@ -240,6 +255,7 @@ class SafetyMonitor:
             f"{(fastest.rest_ns - now_ns) / NS:.2f} s",
             contact,
             fastest,
+            why=why,
         )
 
     def on_replan_failed(

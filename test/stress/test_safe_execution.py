@@ -4,8 +4,8 @@ the robot (issue 10, "How we will know").
 A planner (config/planner.yaml) and a fake robot (config/fake_robot.yaml) in one domain. Each
 obstacle trial restarts the fake robot at the paper start, publishes the paper path, and at a
 random time during the plan drops an axis-aligned square (side 0.6 to 1.2 m) centred on the
-platform's route 1 to 2.5 s ahead of where it is then (drawn again while the square would
-touch the footprint swept so far: it must be ahead, not on the robot). Checks per trial:
+platform's route, 1 to 2.5 s ahead: the running plan's footprint would first touch it that
+long after the drop (``draw_trial``). Checks per trial:
 
 - the platform footprint from ``odom`` (every message from the drop on), swept between
   consecutive samples with the exact polygon test (:func:`swept_step_collisions`, no
@@ -39,8 +39,10 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.core.geometry import ObstacleSet, footprint_corners
+from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
-from mobman_ros.core.sweep import swept_step_collisions
+from mobman_ros.core.scenario import load_scenario
+from mobman_ros.core.sweep import first_contact, swept_step_collisions
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
@@ -59,11 +61,20 @@ class Rig:
     def __init__(self, start_node, probe_for, config_dir) -> None:
         self.config_dir = config_dir
         self.start_node = start_node
-        self.planner = start_node(
-            "mobman_ros.nodes.planner_node", ["--params-file", str(config_dir / "planner.yaml")]
-        )
-        self.robot = self._start_robot()
-        self.probe = probe_for(self.planner)
+        for _ in range(5):  # a domain of our own: other test runs may pick the same one
+            self.planner = start_node(
+                "mobman_ros.nodes.planner_node",
+                ["--params-file", str(config_dir / "planner.yaml")],
+            )
+            self.robot = self._start_robot()
+            self.probe = probe_for(self.planner)
+            time.sleep(2.0)
+            if not self.strangers():
+                break
+            self.planner.stop()
+            self.robot.stop()
+        else:
+            pytest.fail(f"every domain tried was shared with other nodes: {self.strangers()}")
         p = self.probe
         p.subscribe("/diagnostics", DiagnosticArray)
         p.subscribe("odom", Odometry)
@@ -74,6 +85,24 @@ class Rig:
         p.subscribe("stop_plans", Header, LATCHED_IN)
         self.path_pub = p.publisher("ee_path", PathMsg)
         self.obstacle_pub = p.publisher("obstacles", PolygonInstanceStamped, LATCHED)
+        # the first sample on a new publisher can take a second to be delivered: warm it up
+        mark = self.mark()
+        self.publish_obstacle(999, square(np.array([50.0, 50.0]), 1.0))
+        self.wait_status(lambda s: "obstacle id 999 set" in s.message, mark, 20.0)
+        mark = self.mark()
+        self.publish_obstacle(999, None)
+        self.wait_status(lambda s: "obstacle id 999 removed" in s.message, mark, 20.0)
+
+    def strangers(self) -> list[str]:
+        """Nodes in our domain that are not ours (another test run in the same domain)."""
+        ours = {PLANNER, ROBOT, self.probe.node.get_name()}
+        return sorted(set(self.probe.node.get_node_names()) - ours)
+
+    def check_alone(self) -> None:
+        """Fail (with the reason) when another process publishes odom in our domain."""
+        count = self.probe.node.count_publishers("odom")
+        if count != 1 or self.strangers():
+            self.fail(f"domain shared: {count} odom publishers, other nodes {self.strangers()}")
 
     def _start_robot(self):
         return self.start_node(
@@ -226,17 +255,35 @@ def square(center: np.ndarray, side: float) -> np.ndarray:
     return np.array([[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]])
 
 
-def draw_trial(rng, t, q, qd, qdd) -> tuple[float, float, float, np.ndarray, int]:
-    """Drop time (s from the plan's stamp), lead (s), side (m), the square and the draws."""
+def draw_trial(
+    rng, t, q, qd, qdd, earliest: float
+) -> tuple[float, float, float, np.ndarray, int]:
+    """Drop time (s from the plan's stamp), lead (s), side (m), the square and the draws.
+
+    "Ahead by the lead": the square is centred on P's route, at the first point of the route
+    where the running plan's footprint (swept, no margin) would first touch it ``lead`` s
+    after the drop or later; drawn again when the route ends first or it touches the
+    footprint swept so far. ``earliest``: the drop is after this (s from the stamp).
+    """
     for draws in range(1, 200):
         lead = rng.uniform(1.0, 2.5)
-        drop = rng.uniform(0.3, t[-1] - lead - 0.2)
+        low, high = max(0.3, earliest), t[-1] - lead - 0.2
+        if low >= high:
+            continue
+        drop = rng.uniform(low, high)
         side = rng.uniform(0.6, 1.2)
-        center = interpolate_quintic(t, q, qd, qdd, np.array([drop + lead]))[0][0, :2]
-        polygon = square(center, side)
-        so_far = interpolate_quintic(t, q, qd, qdd, np.linspace(0.0, drop + 0.15, 60))[0]
-        if not swept_step_collisions(ObstacleSet([polygon]), so_far[:, :3], L, W, 0.05).any():
-            return drop, lead, side, polygon, draws
+        rest = t > drop
+        seg = [np.r_[drop, t[rest]]]
+        seg += [a for a in interpolate_quintic(t, q, qd, qdd, seg[0])]
+        for center_time in np.arange(drop + lead, t[-1], 0.05):
+            center = interpolate_quintic(t, q, qd, qdd, np.array([center_time]))[0][0, :2]
+            polygon = square(center, side)
+            obstacles = ObstacleSet([polygon])
+            hit = first_contact(obstacles, *seg, L, W)
+            if hit is None or hit <= drop + 0.05:
+                break  # touching already, or past the route's end: draw again
+            if hit - drop >= lead:
+                return drop, hit - drop, side, polygon, draws
     raise AssertionError("no obstacle ahead of the robot could be drawn")
 
 
@@ -247,8 +294,15 @@ def sleep_until(stamp_ns: int) -> None:
 def obstacle_trial(rig: Rig, rng, index: int, trial: dict) -> None:
     if index > 0:
         rig.restart_robot()
+    # drawn on the paper plan beforehand (drawing takes time); the robot executes that plan
+    expected = rig.paper_plan
+    drop, lead, side, polygon, draws = draw_trial(
+        rng, expected.t, expected.q, expected.qd, expected.qdd, 0.3
+    )
     stamp, t, q, qd, qdd, _, _ = rig.plan_paper_path()
-    drop, lead, side, polygon, draws = draw_trial(rng, t, q, qd, qdd)
+    np.testing.assert_allclose(q, expected.q, atol=1e-4)
+    if time.time_ns() > stamp + int(drop * NS) - NS // 20:
+        rig.fail(f"trial {index}: the test was too slow to drop the obstacle {drop:.2f} s in")
     trial.update(drop_s=drop, lead_s=lead, side_m=side, draws=draws)
     obstacle_id = 100 + index
     sleep_until(stamp + int(drop * NS))
@@ -256,6 +310,12 @@ def obstacle_trial(rig: Rig, rng, index: int, trial: dict) -> None:
     dropped_ns = time.time_ns()
     rig.publish_obstacle(obstacle_id, polygon)
     first = rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    decided = next(
+        cv.time_ns(d.header.stamp)
+        for d in rig.probe.messages("/diagnostics")
+        if any(x is first for x in d.status)
+    )
+    trial["decision_after_drop_s"] = (decided - dropped_ns) / NS
     trial["first_decision"] = cv.status_values(first).get("action")
     trial["first_reason"] = first.message
     # the trial ends when the robot rests (a stop, or the end of a detour)
@@ -279,6 +339,7 @@ def obstacle_trial(rig: Rig, rng, index: int, trial: dict) -> None:
         rig.fail(f"trial {index}: neither a stop nor an executed detour: {decisions}")
     trial["decisions"] = decisions
     # the footprint from odom, swept between samples (exact polygon test), never touches it
+    rig.check_alone()
     times, poses = odom_poses(rig.probe.messages("odom"), dropped_ns - NS // 10)
     assert poses.shape[0] > 20, poses.shape
     hits = swept_step_collisions(ObstacleSet([polygon]), poses, L, W, 0.0)
@@ -311,6 +372,17 @@ def stop_trial(rig: Rig, rng, index: int, trial: dict) -> None:
     stamp, t, q, qd, qdd, _, _ = rig.plan_paper_path()
     at = rng.uniform(0.2, t[-1] - 0.3)
     trial["stop_at_s"] = at
+    # an obstacle far from the route first: the running plan is left alone
+    mark = rig.mark()
+    rig.publish_obstacle(50, square(np.array([20.0, 20.0]), 1.0))
+    keep = rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    assert cv.status_values(keep).get("action") == "keep going", keep.message
+    mark = rig.mark()
+    rig.publish_obstacle(50, None)
+    rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    assert not rig.probe.messages("stop_plans") or all(
+        cv.time_ns(h.stamp) < stamp for h in rig.probe.messages("stop_plans")
+    )
     sleep_until(stamp + int(at * NS))
     mark = rig.mark()
     response = rig.probe.call(Trigger, f"/{PLANNER}/stop", Trigger.Request(), 10.0)
@@ -421,8 +493,11 @@ def on_robot_trial(rig: Rig, trial: dict) -> None:
 def run(start_node, probe_for, figures, config_dir, name, obstacles, stops, seed) -> None:
     out = figures(name)
     rng = np.random.default_rng(seed)
+    paper = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")  # config/planner.yaml
+    paper_plan = plan_scenario(paper).plan
     out.update(seed=seed, obstacle_trials=[], stop_trials=[])
     rig = Rig(start_node, probe_for, config_dir)
+    rig.paper_plan = paper_plan
     rig.wait_status(lambda s: cv.status_values(s).get("robot_state") == "fresh", 0, 30.0)
     for i in range(obstacles):
         trial: dict = {"index": i}

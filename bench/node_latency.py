@@ -37,6 +37,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED_IN, GraphProbe
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,7 +115,7 @@ def measure(count: int) -> dict[str, object]:
             probe.subscribe(topic, msg_type, LATCHED_IN)
         probe.subscribe("/diagnostics", DiagnosticArray)
         publisher = probe.publisher("ee_path", PathMsg, wait_s=20.0)
-        if probe.call(Trigger, "/mobman_planner/replan", Trigger.Request(), 20.0) is None:
+        if probe.call(Trigger, f"/{sn.PLANNER_NODE}/replan", Trigger.Request(), 20.0) is None:
             raise RuntimeError("the planner did not come up")
         path = cv.path_msg(PAPER_LINE, "map")
         latencies, wall_times, known, idle_at = [], [], set(), 0
@@ -141,11 +142,11 @@ def measure(count: int) -> dict[str, object]:
         answers = []
         for _ in range(10):
             started = time.perf_counter()
-            response = probe.call(Trigger, "/mobman_planner/replan", Trigger.Request(), 10.0)
+            response = probe.call(Trigger, f"/{sn.PLANNER_NODE}/replan", Trigger.Request(), 10.0)
             answers.append((time.perf_counter() - started) * 1e3)
             assert response is not None and response.success
             time.sleep(0.1)
-        probe.call(Trigger, "/mobman_planner/cancel", Trigger.Request(), 10.0)
+        probe.call(Trigger, f"/{sn.PLANNER_NODE}/cancel", Trigger.Request(), 10.0)
         set_generations(probe, 40)
 
         # tracking: the fake robot executes the paper plan
@@ -162,7 +163,7 @@ def measure(count: int) -> dict[str, object]:
             wait_status(
                 probe,
                 lambda s: (
-                    s.name.startswith("mobman_fake_robot") and "done plan " + plan in s.message
+                    sn.ROBOT_EXECUTION.matches(s.name) and "done plan " + plan in s.message
                 ),
                 mark,
             )
@@ -193,7 +194,7 @@ def measure(count: int) -> dict[str, object]:
 def set_generations(probe: GraphProbe, generations: int) -> None:
     parameter = Parameter("ga.generations", value=generations).to_parameter_msg()
     request = SetParameters.Request(parameters=[parameter])
-    response = probe.call(SetParameters, "/mobman_planner/set_parameters", request, 10.0)
+    response = probe.call(SetParameters, f"/{sn.PLANNER_NODE}/set_parameters", request, 10.0)
     assert response is not None and response.results[0].successful
 
 

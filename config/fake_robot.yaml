@@ -2,7 +2,9 @@
 # (config/scenarios/paper_mixed.yaml), arm by inverse kinematics to the path's first point.
 # Load with  fake_robot_node --ros-args --params-file config/fake_robot.yaml
 # Every parameter is documented in msg_docs/fake_robot_node.md. Units SI: m, rad, s.
-mobman_fake_robot:
+# The key /** applies the file to the node it is given to, in any namespace (for example
+# -r __ns:=/robot1, msg_docs/several_robots.md).
+/**:
   ros__parameters:
     rate: 50.0                  # Hz: simulation step and joint_states/odom/ee_pose rate
     substeps: 5                 # arc-integration substeps per step

@@ -2,7 +2,10 @@
 # Chen & Zalzala 1995 section 5) as ROS parameters. Load with
 #   planner_node --ros-args --params-file config/planner.yaml
 # Every parameter is documented in msg_docs/planner_node.md. Units SI: m, rad, s, kg, N m.
-mobman_planner:
+# The key /** applies the file to the node it is given to, in any namespace (for example
+# -r __ns:=/robot1, msg_docs/several_robots.md); a key "mobman_planner:" would match only the
+# root namespace, and the file would be ignored without a word.
+/**:
   ros__parameters:
     frame_id: map
     state_timeout: 1.0          # s: odom/joint_states older than this are not used

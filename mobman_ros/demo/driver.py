@@ -12,12 +12,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 
 LATCHED = QoSProfile(
     depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
 )
-PLANNER_STATUS = "mobman_planner: planning"
-ROBOT_STATUS = "mobman_fake_robot: execution"
 # The planner's outputs that the fake robot and the recorder both subscribe to.
 PLAN_TOPICS = ("arm_trajectory", "wheel_trajectory", "base_trajectory", "planned_path")
 
@@ -68,9 +67,10 @@ class DemoDriver(Node):
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
             values = cv.status_values(status)
-            if status.name == PLANNER_STATUS:
+            # the nodes of the driver's own namespace (the demo starts all in the same one)
+            if sn.PLANNER_PLANNING.matches(status.name, self.get_namespace()):
                 self._on_planner(status.level, status.message, values)
-            elif status.name == ROBOT_STATUS:
+            elif sn.ROBOT_EXECUTION.matches(status.name, self.get_namespace()):
                 self._on_robot(status.message, values)
 
     def _on_planner(self, level: bytes, message: str, values: dict[str, str]) -> None:

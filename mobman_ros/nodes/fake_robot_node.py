@@ -27,13 +27,14 @@ from visualization_msgs.msg import MarkerArray
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.execution import Event, ExecutablePlan, PathReference, PlanFollower
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
 
-NODE_NAME = "mobman_fake_robot"
-STATUS_NAME = f"{NODE_NAME}: execution"
+NODE_NAME = sn.FAKE_ROBOT_NODE
+STATUS_NAME = sn.ROBOT_EXECUTION  # published as "<fully qualified node name>: execution"
 STATUS_PERIOD_S = 0.5
 KEEP_STAMPS = 8  # stamps whose parts are kept (the latest received) while the plan completes
 
@@ -51,6 +52,7 @@ class FakeRobotNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
+        self._fqn = self.get_fully_qualified_name()  # names its statuses, e.g. /robot1/...
         self._settings = fake_robot_settings(declare(self, fake_robot_specs()))
         s = self._settings
         self._follower = PlanFollower(
@@ -202,11 +204,11 @@ class FakeRobotNode(Node):
         publish_status(
             self._diag_pub,
             self._now_ns(),
-            STATUS_NAME,
+            STATUS_NAME.full_name(self._fqn),
             event.level,
             event.message,
             values,
-            NODE_NAME,
+            self._fqn,
         )
         if event.state != "idle" and not (event.state == "executing" and "elapsed_s" in values):
             figures = ", ".join(

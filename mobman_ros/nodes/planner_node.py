@@ -52,6 +52,7 @@ from mobman_ros.core.planner import PlanResult, plan_scenario
 from mobman_ros.core.problem import PlanningProblem, ProblemEvaluation
 from mobman_ros.core.scenario import Scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.obstacle_store import ObstacleStore
@@ -66,12 +67,13 @@ from mobman_ros.nodes.parameters import (
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
 from mobman_ros.nodes.worker import LatestRequestWorker, Request
 
-NODE_NAME = "mobman_planner"
-STATUS_PLANNING = f"{NODE_NAME}: planning"
-STATUS_INPUTS = f"{NODE_NAME}: inputs"
-STATUS_ROBOT_STATE = f"{NODE_NAME}: robot state"
+NODE_NAME = sn.PLANNER_NODE
+# Published as "<fully qualified node name>: <topic>" (mobman_ros/nodes/status_names.py).
+STATUS_PLANNING = sn.PLANNER_PLANNING
+STATUS_INPUTS = sn.PLANNER_INPUTS
+STATUS_ROBOT_STATE = sn.PLANNER_ROBOT_STATE
 STATE_ERROR_PERIOD_S = 1.0  # at most one robot-state ERROR a second (odom arrives at 50 Hz)
-STATUS_STATE = f"{NODE_NAME}: state"
+STATUS_STATE = sn.PLANNER_STATE
 PROGRESS_PERIOD_S = 0.1  # per-generation diagnostics at most at 10 Hz
 HEARTBEAT_PERIOD_S = 1.0
 # GIL switch interval of the process (Python's default 5 ms). The planning thread is busy
@@ -127,6 +129,7 @@ class PlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
+        self._fqn = self.get_fully_qualified_name()  # names its statuses, e.g. /robot1/...
         self._specs = planner_specs()
         self._settings: PlannerSettings = planner_settings(declare(self, self._specs))
         self.add_on_set_parameters_callback(self._check_parameters)
@@ -574,7 +577,8 @@ class PlannerNode(Node):
             "last_plan": cv.stamp_text(last.stamp_ns) if last else "",
             "plan_executing": busy,
         }
-        publish_status(self._diag_pub, now, STATUS_STATE, "OK", message, values, NODE_NAME)
+        name = STATUS_STATE.full_name(self._fqn)
+        publish_status(self._diag_pub, now, name, "OK", message, values, self._fqn)
 
     def _publish_markers(self, record: PublishedPlan | None) -> None:
         with self._lock:
@@ -589,9 +593,10 @@ class PlannerNode(Node):
             self._marker_ids = {(m.ns, m.id) for m in markers}
             self._marker_pub.publish(MarkerArray(markers=stale + markers))
 
-    def _report(self, name: str, level: str, message: str, values: dict) -> None:
-        publish_status(self._diag_pub, self._now_ns(), name, level, message, values, NODE_NAME)
-        if level == "OK" and name == STATUS_PLANNING and ": generation" in message:
+    def _report(self, status: sn.StatusName, level: str, message: str, values: dict) -> None:
+        name = status.full_name(self._fqn)
+        publish_status(self._diag_pub, self._now_ns(), name, level, message, values, self._fqn)
+        if level == "OK" and status == STATUS_PLANNING and ": generation" in message:
             return  # progress goes to /diagnostics only
         log_line(self.get_logger(), level, message)
 

@@ -43,6 +43,7 @@ from mobman_ros.core.kinematics import forward_kinematics, manipulability_of
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.review.bag_reader import BagContents, BagMessage
 
 NS = 1_000_000_000
@@ -82,10 +83,7 @@ MISSING_EFFECTS: dict[str, str] = {
 EXPECTED_TOPICS = tuple(MISSING_EFFECTS)
 
 # -- the diagnostics parsed (mobman_ros.nodes.planner_node and fake_robot_node) ---------------
-PLANNER_NODE = "mobman_planner"
-PLANNER_STATUS = f"{PLANNER_NODE}: planning"  # progress, outcome
-ROBOT_NODE = "mobman_fake_robot"
-ROBOT_STATUS = f"{ROBOT_NODE}: execution"
+# Status names come from mobman_ros.nodes.status_names and match by suffix: any namespace.
 # planner progress (one per generation, throttled to 10 Hz) and outcome values
 KEY_REQUEST = "request"
 KEY_SOURCE = "source"
@@ -373,12 +371,14 @@ def statuses(contents: BagContents) -> list[Status]:
 
 
 def _is_planner(status: Status) -> bool:
-    return status.name == PLANNER_STATUS or (
-        status.hardware_id == PLANNER_NODE and status.name.endswith(": planning"))
+    return sn.PLANNER_PLANNING.matches(status.name) or (
+        sn.is_node(status.hardware_id, sn.PLANNER_NODE)
+        and status.name.endswith(sn.SEPARATOR + sn.PLANNER_PLANNING.topic))
 
 
 def _is_robot(status: Status) -> bool:
-    return status.name == ROBOT_STATUS or status.hardware_id == ROBOT_NODE
+    return sn.ROBOT_EXECUTION.matches(status.name) or sn.is_node(
+        status.hardware_id, sn.FAKE_ROBOT_NODE)
 
 
 @dataclass

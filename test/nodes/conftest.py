@@ -203,11 +203,14 @@ def _flatten(mapping: dict, prefix: str = "") -> dict:
 
 
 @pytest.fixture(scope="session")
-def params_from_file() -> Callable[[Path, str], dict]:
-    """``(yaml_path, node) -> {dotted.parameter.name: value}`` of a ``--params-file``."""
+def params_from_file() -> Callable[[Path], dict]:
+    """``yaml_path -> {dotted.parameter.name: value}`` of a ``--params-file`` (its one key is
+    ``/**``: it applies to its node in any namespace, msg_docs/several_robots.md)."""
     import yaml
 
-    def read(path: Path, node: str) -> dict:
-        return _flatten(yaml.safe_load(Path(path).read_text())[node]["ros__parameters"])
+    def read(path: Path) -> dict:
+        data = yaml.safe_load(Path(path).read_text())
+        assert list(data) == ["/**"], f"{path}: keys {list(data)}, expected only /**"
+        return _flatten(data["/**"]["ros__parameters"])
 
     return read

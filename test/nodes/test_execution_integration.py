@@ -24,11 +24,11 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParam
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED
 
 pytestmark = pytest.mark.integration
 
-PLANNER, ROBOT = "mobman_planner", "mobman_fake_robot"
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 NS = 1_000_000_000
 
@@ -59,7 +59,7 @@ def plan_now(graph, points) -> tuple[dict, dict]:
     graph.path_pub.publish(cv.path_msg(np.asarray(points, float), "map"))
     status = graph.wait_status(
         lambda s: (
-            s.name.startswith(PLANNER)
+            sn.PLANNER_PLANNING.matches(s.name)
             and "published" in s.message
             or s.level == DiagnosticStatus.ERROR
         ),
@@ -73,7 +73,8 @@ def plan_now(graph, points) -> tuple[dict, dict]:
 def robot_event(graph, state, plan, since=0, timeout=20.0):
     def match(s):
         values = cv.status_values(s)
-        return s.name.startswith(ROBOT) and values.get("state") == state and plan in s.message
+        robot = sn.ROBOT_EXECUTION.matches(s.name)
+        return robot and values.get("state") == state and plan in s.message
 
     return graph.wait_status(match, since, timeout)
 

@@ -47,7 +47,7 @@ def test_every_core_setting_is_a_described_parameter():
 
 def test_planner_yaml_is_the_paper_mixed_scenario(config_dir, params_from_file):
     values = defaults(planner_specs())
-    from_file = params_from_file(config_dir / "planner.yaml", "mobman_planner")
+    from_file = params_from_file(config_dir / "planner.yaml")
     assert set(from_file) <= set(values), set(from_file) - set(values)
     values.update(from_file)
     settings = planner_settings(values)
@@ -60,14 +60,28 @@ def test_planner_yaml_is_the_paper_mixed_scenario(config_dir, params_from_file):
     assert settings.static_obstacles == ()
 
 
+def test_every_params_file_applies_in_any_namespace(config_dir):
+    """Each ROS params file under config/ is keyed ``/**`` only: a node-name key matches the
+    root namespace only, and under ``-r __ns:=/robot1`` the file would be silently ignored
+    (test/nodes/test_several_robots.py runs the files in two namespaces)."""
+    import yaml
+
+    params_files = [
+        p
+        for p in sorted(config_dir.rglob("*.yaml"))
+        if any("ros__parameters" in v for v in (yaml.safe_load(p.read_text()) or {}).values()
+               if isinstance(v, dict))
+    ]
+    assert {p.name for p in params_files} >= {"planner.yaml", "fake_robot.yaml"}
+    for path in params_files:
+        assert list(yaml.safe_load(path.read_text())) == ["/**"], path
+
+
 def test_yaml_float_parameters_are_written_as_floats(config_dir, params_from_file):
     """ROS parameters are statically typed: a double written as `1` would be refused."""
     specs = {s.name: s.default for s in planner_specs() + fake_robot_specs()}
-    for path, node in (
-        ("planner.yaml", "mobman_planner"),
-        ("fake_robot.yaml", "mobman_fake_robot"),
-    ):
-        for name, value in params_from_file(config_dir / path, node).items():
+    for path in ("planner.yaml", "fake_robot.yaml"):
+        for name, value in params_from_file(config_dir / path).items():
             assert type(value) is type(specs[name]), f"{path}: {name} = {value!r}"
 
 
@@ -109,9 +123,7 @@ def test_static_obstacles_parameter_is_parsed():
 
 
 def test_fake_robot_starts_where_the_paper_scenarios_start(config_dir, params_from_file):
-    values = defaults(fake_robot_specs()) | params_from_file(
-        config_dir / "fake_robot.yaml", "mobman_fake_robot"
-    )
+    values = defaults(fake_robot_specs()) | params_from_file(config_dir / "fake_robot.yaml")
     settings = fake_robot_settings(values)
     q = settings.initial_q
     np.testing.assert_allclose(q[:3], [3.163, -0.581, 2.6779])

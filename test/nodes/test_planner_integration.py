@@ -23,11 +23,12 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
 
 pytestmark = pytest.mark.integration
 
-NODE = "mobman_planner"
+NODE = sn.PLANNER_NODE
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 
@@ -58,7 +59,7 @@ def publish_obstacle(graph, points, obstacle_id) -> int:
 
 def outcome(graph, since, level=OK, text="published", timeout=20.0):
     return graph.wait_status(
-        lambda s: s.name.startswith(NODE) and s.level == level and text in s.message,
+        lambda s: sn.is_planner(s.name) and s.level == level and text in s.message,
         since,
         timeout,
     )
@@ -89,7 +90,7 @@ def wait_until_idle(graph) -> None:
 
 
 def test_parameters_from_the_file_are_in_effect(planner, config_dir, params_from_file):
-    values = params_from_file(config_dir / "planner.yaml", NODE)
+    values = params_from_file(config_dir / "planner.yaml")
     got = planner.get_parameters(NODE, list(values))
     for name, value in values.items():
         assert (list(got[name]) if isinstance(value, list) else got[name]) == value, name
@@ -140,7 +141,7 @@ def test_each_bad_input_is_an_error_diagnostic_and_replan_still_answers(planner)
         status = planner.wait_status(
             lambda s, e=expected: s.level == ERROR and e in s.message, mark
         )
-        assert status.name.startswith(NODE)
+        assert sn.is_planner(status.name)
         response = planner.trigger(f"/{NODE}/replan")
         assert response.message.startswith("request ") or "no valid path" in response.message
     assert not planner.plans()  # nothing was published
@@ -170,7 +171,7 @@ def test_robot_state_with_wrong_joint_names_is_an_error_diagnostic(planner):
                 (
                     s
                     for s in planner.statuses(mark)
-                    if s.name == f"{NODE}: robot state" and s.level == ERROR
+                    if sn.PLANNER_ROBOT_STATE.matches(s.name) and s.level == ERROR
                 ),
                 None,
             ),

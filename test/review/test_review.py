@@ -33,6 +33,7 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.execution import ExecutablePlan, PlanFollower
 from mobman_ros.recording.bag_writer import BagWriter
 from mobman_ros.review import figures
@@ -40,15 +41,16 @@ from mobman_ros.review.bag_reader import BagContents, BagMessage
 from mobman_ros.review.cli import main
 from mobman_ros.review.summary import (
     EXPECTED_TOPICS,
-    PLANNER_NODE,
-    PLANNER_STATUS,
-    ROBOT_NODE,
-    ROBOT_STATUS,
     Status,
     plan_requests,
 )
 from mobman_ros.review.summary import statuses as statuses_of
 
+# The names the nodes publish in a namespace (the review matches them by suffix).
+PLANNER_NODE = sn.fully_qualified_name("/robot1", sn.PLANNER_NODE)
+PLANNER_STATUS = sn.PLANNER_PLANNING.full_name(PLANNER_NODE)  # /robot1/mobman_planner: planning
+ROBOT_NODE = sn.fully_qualified_name("/robot1", sn.FAKE_ROBOT_NODE)
+ROBOT_STATUS = sn.ROBOT_EXECUTION.full_name(ROBOT_NODE)
 NS = 1_000_000_000
 T0 = 1_700_000_000_000_000_000  # the run's first message [ns since epoch]
 STAMP_A = T0 + 1 * NS  # plan A runs from here

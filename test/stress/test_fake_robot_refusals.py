@@ -36,9 +36,10 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED_IN
 
-ROBOT = "mobman_fake_robot"
+ROBOT = sn.FAKE_ROBOT_NODE
 NS = 1_000_000_000
 LEAD_NS = NS // 2  # plans are stamped this far ahead
 RATE_HZ = 20.0
@@ -98,7 +99,7 @@ def corrupt(kind: str, arm: JointTrajectory, wheels: JointTrajectory, rng: rando
 
 
 def statuses(probe) -> list[DiagnosticStatus]:
-    return [s for d in probe.messages("/diagnostics") for s in d.status if s.name.startswith(ROBOT)]
+    return [s for d in probe.messages("/diagnostics") for s in d.status if sn.is_robot(s.name)]
 
 
 def run_refusals(kinds, seed, start_node, probe_for, figures, config_dir, name) -> None:

@@ -56,9 +56,10 @@ from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED_IN
 
-NODE = "mobman_planner"
+NODE = sn.PLANNER_NODE
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 RATE_HZ = 150.0  # messages per second from the test process, at most
 # Counted messages (refused or request) sent but not yet in the node's log, at most. The
@@ -250,7 +251,7 @@ def wait_published(probe, since: int, timeout: float = 30.0) -> DiagnosticStatus
         return next(
             (
                 s for s in statuses(probe)[since:]
-                if s.name == f"{NODE}: planning" and "published" in s.message
+                if sn.PLANNER_PLANNING.matches(s.name) and "published" in s.message
             ),
             None,
         )  # fmt: skip
@@ -371,14 +372,14 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_
     fuzz_statuses = statuses(probe)[mark:]
     refused_diagnostics = [
         s for s in fuzz_statuses
-        if s.name == f"{NODE}: inputs" and s.level == DiagnosticStatus.ERROR
+        if sn.PLANNER_INPUTS.matches(s.name) and s.level == DiagnosticStatus.ERROR
     ]  # fmt: skip
     log = planner.output()
     queued = [int(m.group(1)) for m in re.finditer(QUEUED_LINE, log)]
     endings = Counter(int(m.group(1)) for p in ENDED_LINES for m in re.finditer(p, log))
     failed = len(re.findall(ENDED_LINES[0], log))
     published_during = [
-        s for s in fuzz_statuses if s.name == f"{NODE}: planning" and "published" in s.message
+        s for s in fuzz_statuses if sn.PLANNER_PLANNING.matches(s.name) and "published" in s.message
     ]
     guard_errors = re.findall(GUARD_LINE, log)
 

@@ -31,9 +31,10 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED_IN
 
-NODE = "mobman_planner"
+NODE = sn.PLANNER_NODE
 PATH_RATE_HZ = 100.0
 REPLAN_PERIOD_S = 0.2
 ANSWER_TIMEOUT_S = 5.0  # a call unanswered this long counts as not answered

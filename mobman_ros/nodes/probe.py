@@ -29,10 +29,12 @@ RELIABLE = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 class GraphProbe:
     """Subscriptions that record ``(receive time ns, message)``, publishers and services."""
 
-    def __init__(self, domain_id: int, name: str = "mobman_probe") -> None:
+    def __init__(self, domain_id: int, name: str = "mobman_probe", namespace: str = "") -> None:
+        """A probe in ROS domain ``domain_id``; relative topic and service names resolve in
+        ``namespace`` (e.g. ``/robot1``: ``ee_path`` is ``/robot1/ee_path``)."""
         self.context = Context()
         rclpy.init(args=[], context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, namespace=namespace, context=self.context)
         self._executor = SingleThreadedExecutor(context=self.context)
         self._executor.add_node(self.node)
         self._lock = threading.Lock()

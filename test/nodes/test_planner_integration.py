@@ -1,8 +1,10 @@
 """planner_node as its own process: parameters, bad inputs, obstacles, latest wins, cancel.
 
 One planner process (config/planner.yaml, no robot: plans start from the start.*
-parameters) serves the tests of this module in order; each test leaves the node as the
-next one expects (no path being planned, replan_on_obstacles true, the file's GA settings).
+parameters) serves the tests of this module. No test depends on another or on their order:
+before each one, ``fresh_planner`` brings the node back to the same state (the file's
+parameters, no obstacles, no request planning, no plan executing), waiting on the node's
+own heartbeat, and the tests read request numbers from what the node says, never count them.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ pytestmark = pytest.mark.integration
 NODE = sn.PLANNER_NODE
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+OBSTACLE_IDS = (3, 7, 8)  # every obstacle id the tests set
+SETTLE_S = 60.0  # generous: a plan from rest lasts 5 s, and the heartbeat is 1 Hz
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +44,8 @@ def planner(launch, config_dir):
     )
     graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
     graph.obstacle_pub = graph.probe.publisher("obstacles", PolygonInstanceStamped, LATCHED)
+    # removals on a volatile, deep queue: several in a row must all arrive (latched is depth 1)
+    graph.removal_pub = graph.probe.publisher("obstacles", PolygonInstanceStamped)
     graph.probe.subscribe("markers", MarkerArray, LATCHED_IN)
     yield graph
     graph.close()
@@ -65,6 +71,50 @@ def outcome(graph, since, level=OK, text="published", timeout=20.0):
     )
 
 
+def heartbeat(graph, predicate, since: int | None = None, timeout: float = SETTLE_S):
+    """The first planner heartbeat (``mobman_planner: state``, 1 Hz) from ``since`` (default:
+    now) whose ``(message, values)`` satisfy ``predicate``."""
+    since = graph.mark() if since is None else since
+    return graph.wait_status(
+        lambda s: sn.PLANNER_STATE.matches(s.name) and predicate(s.message, cv.status_values(s)),
+        since,
+        timeout,
+    )
+
+
+def wait_until_idle(graph, executing: bool | None = False) -> None:
+    """Until a heartbeat sent after this call says no request is planning (and, unless
+    ``executing`` is None, that a plan is or is not executing)."""
+    heartbeat(
+        graph,
+        lambda m, v: m == "idle" and (executing is None or v["plan_executing"] == str(executing)),
+    )
+
+
+@pytest.fixture(autouse=True)
+def fresh_planner(planner, config_dir, params_from_file):
+    """The same node state before every test, whatever ran before: no obstacles, no request
+    planning, no plan executing, the file's parameters."""
+    set_ok(planner, {"replan_on_obstacles": False, "static_obstacles": ""})
+    for obstacle_id in OBSTACLE_IDS:  # fewer than 3 points: removes the id (if set)
+        planner.removal_pub.publish(cv.polygon_msg(np.zeros((0, 2)), obstacle_id, "map"))
+    planner.trigger(f"/{NODE}/cancel")
+    heartbeat(
+        planner,
+        lambda m, v: m == "idle" and v["plan_executing"] == "False" and v["obstacles"] == "0",
+    )
+    values = params_from_file(config_dir / "planner.yaml")
+    current = planner.get_parameters(NODE, list(values))
+    changed = {
+        k: v
+        for k, v in values.items()
+        if (list(current[k]) if isinstance(v, list) else current[k]) != v
+    }
+    if changed:
+        set_ok(planner, changed)
+    yield
+
+
 def start_in_collision(graph, polygon) -> int:
     mark = publish_obstacle(graph, polygon, 7)
     graph.wait_status(lambda s: "obstacle id 7 set" in s.message, mark)
@@ -84,18 +134,12 @@ def set_ok(graph, values) -> None:
     assert all(r.successful for r in results), [r.reason for r in results]
 
 
-def wait_until_idle(graph) -> None:
-    """Sleep until the last published plan has ended (no handover for the next request)."""
-    time.sleep(max(0.0, (graph.busy_until_ns - time.time_ns()) / 1e9 + 0.05))
-
-
 def test_parameters_from_the_file_are_in_effect(planner, config_dir, params_from_file):
     values = params_from_file(config_dir / "planner.yaml")
     got = planner.get_parameters(NODE, list(values))
     for name, value in values.items():
         assert (list(got[name]) if isinstance(value, list) else got[name]) == value, name
-    response = planner.trigger(f"/{NODE}/replan")
-    assert not response.success and "no valid path" in response.message
+    # (~/replan before any path: test/nodes/test_several_robots.py, on a fresh node)
 
 
 def test_invalid_parameter_sets_are_refused_with_a_reason(planner):
@@ -136,6 +180,7 @@ def test_each_bad_input_is_an_error_diagnostic_and_replan_still_answers(planner)
         # an obstacle on the start pose, then the paper path: it starts in collision
         (lambda: start_in_collision(planner, around_start), "puts the platform footprint on"),
     ]
+    before = set(planner.plans())
     for publish, expected in cases:
         mark = publish()
         status = planner.wait_status(
@@ -144,7 +189,7 @@ def test_each_bad_input_is_an_error_diagnostic_and_replan_still_answers(planner)
         assert sn.is_planner(status.name)
         response = planner.trigger(f"/{NODE}/replan")
         assert response.message.startswith("request ") or "no valid path" in response.message
-    assert not planner.plans()  # nothing was published
+    assert set(planner.plans()) == before  # nothing was published
     assert planner.processes[0].process.poll() is None
     set_ok(planner, {"replan_on_obstacles": False})  # remove obstacle 7 without a replan
     mark = publish_obstacle(planner, [], 7)  # fewer than 3 points: removes id 7
@@ -188,12 +233,12 @@ def test_cancel_stops_the_running_request(planner):
     set_ok(planner, {"ga.generations": 2000})
     before = set(planner.plans())
     mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
-    running = request_of(first_progress(planner, mark))
+    running = request_of(first_progress(planner, mark))  # the only request (fresh_planner)
     response = planner.trigger(f"/{NODE}/cancel")
     assert response.success and response.message == f"cancelled request {running}"
     outcome(planner, mark, WARN, f"request {running} cancelled by ~/cancel")
     set_ok(planner, {"ga.generations": 40})
-    time.sleep(0.5)
+    wait_until_idle(planner)  # the worker is done: a plan of the request would be out by now
     assert set(planner.plans()) == before
     assert planner.trigger(f"/{NODE}/cancel").message == "nothing to cancel"
 
@@ -212,10 +257,7 @@ def test_only_the_latest_request_is_ever_published(planner):
     assert request_of(status) == first + 1 and values["generations"] == "40"
     assert values["start"] == "start parameters"
     parts = planner.wait_plan(values["plan"])
-    planner.busy_until_ns = cv.time_ns(parts["arm_trajectory"].header.stamp) + int(
-        float(values["duration_s"]) * 1e9
-    )
-    time.sleep(0.5)  # a stale plan would arrive now
+    wait_until_idle(planner, executing=None)  # the worker is done: a stale plan would be out
     new = set(planner.plans()) - before
     assert [cv.stamp_text(s) for s in new] == [values["plan"]]
     arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
@@ -224,8 +266,9 @@ def test_only_the_latest_request_is_ever_published(planner):
 
 
 def test_a_handover_plan_that_is_not_ready_in_time_is_not_published(planner):
-    # the last test's plan is still executing, so this is a handover 0.3 s ahead
-    assert time.time_ns() < planner.busy_until_ns - 2 * 10**9
+    mark = publish_path(planner, [[2.0, 0.0, 1.0], [-1.5, 1.8, 1.8]])  # a plan, 5 s long
+    planner.wait_plan(cv.status_values(outcome(planner, mark))["plan"])
+    # while it executes, a slow plan is a handover 0.3 s ahead: it cannot be ready in time
     set_ok(planner, {"ga.generations": 2000, "handover_delay": 0.3, "handover_retries": 1})
     before = set(planner.plans())
     mark = publish_path(planner, [[2.0, 0.0, 1.0], [-2.0, 2.2, 1.9]])
@@ -233,12 +276,10 @@ def test_a_handover_plan_that_is_not_ready_in_time_is_not_published(planner):
     outcome(planner, mark, WARN, "giving up")
     failed = outcome(planner, mark, ERROR, "no plan ready before the handover in 2 attempt(s)")
     assert request_of(failed) == request_of(retry)
-    set_ok(planner, {"ga.generations": 40, "handover_delay": 1.0, "handover_retries": 2})
     assert set(planner.plans()) == before
 
 
 def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
-    wait_until_idle(planner)  # so this plan starts from the start parameters, as the core's
     set_ok(planner, {"replan_on_obstacles": False})
     scenario = load_scenario(config_dir / "scenarios" / "paper_obstacle.yaml")
     polygon = scenario.obstacles[0].astype(np.float32).astype(float)  # Point32 is float32
@@ -274,13 +315,23 @@ def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
     assert obstacle.collides(
         free.q[:, :2], free.q[:, 2], robot.platform_length, robot.platform_width
     ).any()  # without the obstacle the plan would drive through it
+    drawn = planner.probe.wait_for(
+        lambda: [
+            m
+            for a in planner.probe.messages("markers")
+            for m in a.markers
+            if m.ns == "plan_ee_path" and m.header.stamp == parts["arm_trajectory"].header.stamp
+        ],
+        10.0,
+    )
+    assert drawn  # the plan is drawn in markers too
 
 
 def test_static_obstacles_and_markers(planner):
     text = "[[[10.0, 10.0], [11.0, 10.0], [11.0, 11.0]]]"
     mark = planner.mark()
     set_ok(planner, {"static_obstacles": text})
-    planner.wait_status(lambda s: "static_obstacles; 2 obstacle(s)" in s.message, mark)
+    planner.wait_status(lambda s: "static_obstacles; 1 obstacle(s)" in s.message, mark)
     markers = planner.probe.wait_for(
         lambda: [
             m
@@ -292,9 +343,3 @@ def test_static_obstacles_and_markers(planner):
     )
     assert markers and len(markers[-1].points) == 4  # closed triangle
     set_ok(planner, {"static_obstacles": ""})
-    plan_parts = [
-        a
-        for a in planner.probe.messages("markers")
-        if any(m.ns == "plan_ee_path" for m in a.markers)
-    ]
-    assert plan_parts  # the plans were drawn too

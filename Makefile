@@ -18,7 +18,7 @@ unexport ROS_LOCALHOST_ONLY RMW_IMPLEMENTATION
 # One BLAS thread: a numpy worker thread must not starve the rclpy executor of the 2 cores.
 export OPENBLAS_NUM_THREADS := 1
 
-.PHONY: venv test test-fast lint demo bench stress clean
+.PHONY: venv test test-fast test-repeat lint demo bench stress clean
 
 # The venv is rebuilt when the pins or the package metadata change. `pip install -e .` gives
 # the importable package and the console scripts but NOT the share/ data_files (PEP 660), so
@@ -39,6 +39,12 @@ test: lint
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not integration and not stress" test/
+
+# `make test` N times on a fresh clone of the committed HEAD, one core kept busy by a CPU
+# hog (test/repeat.sh): one line per run, then "K of N passed"; fails if any run failed.
+N ?= 5
+test-repeat:
+	bash test/repeat.sh $(N)
 
 # The main job: planner, fake robot and recorder on the paper's obstacle scenario, with a
 # replan mid-execution, ending with a bag in runs/ and its review (README, "The demo").

@@ -211,7 +211,8 @@ def test_the_robot_refuses_bad_trajectories_and_keeps_its_state(graph, config_di
     mark = send(stamp, cv.arm_trajectory_msg(plan, stamp, "map"), wheels(stamp))
     status = robot_event(graph, "refused", cv.stamp_text(stamp), mark)
     assert "start_tolerance" in status.message
-    time.sleep(0.2)
+    heard = len(graph.probe.messages("odom"))  # then 10 more ticks (0.2 s at 50 Hz) of odom
+    assert graph.probe.wait_for(lambda: len(graph.probe.messages("odom")) >= heard + 10, 30.0)
     after = graph.probe.messages("odom")[-1]
     np.testing.assert_allclose(cv.odometry_pose(after), cv.odometry_pose(before), atol=1e-12)
     assert all(

@@ -5,6 +5,7 @@
 mobman_planner:
   ros__parameters:
     frame_id: map
+    method: general             # 'general' (any request) or 'paper' (the paper's exact method)
     state_timeout: 1.0          # s: odom/joint_states older than this are not used
     handover_delay: 1.0         # s: a plan replacing a moving one starts this long after asked
     handover_retries: 2

@@ -4,6 +4,7 @@
 # behind the end-effector, facing along the path's ground direction atan2(2, -4), elbow up,
 # and ends with the same heading and the shoulder at 0.9 rad.
 name: paper_mixed
+method: paper                                       # the paper's exact method (README, "Model decisions")
 path:
   waypoints: [[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]]   # map frame, m: the paper's straight line
   duration: 5.0                                     # T, s

@@ -32,6 +32,10 @@ MIN_TIME_STEP_S = 1e-9  # between path stamps (the resolution of ROS time)
 MERGE_DISTANCE_M = 1e-9  # consecutive untimed waypoints closer than this are one point
 MAX_WAYPOINTS = 1000  # the path spline is solved densely: O(K^2) memory, O(K^3) time
 
+# How a scenario is planned (README, "Model decisions"): "paper" is Chen & Zalzala's method
+# exactly (the paper table comes from it); "general" is the default planner for any request.
+PLANNING_METHODS = ("general", "paper")
+
 
 @dataclass(frozen=True)
 class StartState:
@@ -43,6 +47,8 @@ class StartState:
     elbow: str = "up"  # "up": theta6 <= 0, "down": theta6 >= 0
     heading_rate: float = 0.0  # rad/s, non-zero only for a plan handed over in motion
     shoulder_rate: float = 0.0  # rad/s, idem
+    heading_acceleration: float = 0.0  # rad/s^2, idem (a handover continuous in acceleration)
+    shoulder_acceleration: float = 0.0  # rad/s^2, idem
 
 
 @dataclass(frozen=True)
@@ -70,8 +76,12 @@ class Scenario:
     start heading if it moves less than 0.1 m), and the start shoulder.
     start_ee_velocity: end-effector velocity at t = 0 (m/s, ``map``), zero for a start at
     rest; a handover in motion sets it together with the start rates.
+    start_ee_acceleration: end-effector acceleration at t = 0 (m/s^2, ``map``), zero at rest;
+    a handover in motion sets it together with the start accelerations.
     heading_acceleration, shoulder_acceleration: bounds (rad/s^2) of the encoded boundary
     accelerations (eq 40), the optimizer's search box.
+    method: "general" (the default planner for any request) or "paper" (the paper's exact
+    method, which the paper table uses); see PLANNING_METHODS.
     """
 
     waypoints: np.ndarray
@@ -81,6 +91,7 @@ class Scenario:
     goal_heading: float | None = None
     goal_shoulder: float | None = None
     start_ee_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start_ee_acceleration: tuple[float, float, float] = (0.0, 0.0, 0.0)
     heading_acceleration: tuple[float, float] = (-1.0, 1.0)
     shoulder_acceleration: tuple[float, float] = (-1.0, 1.0)
     eps: float = 1.0
@@ -93,9 +104,14 @@ class Scenario:
     ga: GeneticSettings = field(default_factory=GeneticSettings)
     repair: RepairSettings = field(default_factory=RepairSettings)
     name: str = "scenario"
+    method: str = "general"
 
     def __post_init__(self) -> None:
         points = np.asarray(self.waypoints, dtype=float)
+        if self.method not in PLANNING_METHODS:
+            raise ScenarioError(
+                f"method must be one of {', '.join(PLANNING_METHODS)}, got {self.method!r}"
+            )
         if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 1:
             raise ScenarioError(
                 f"path.waypoints must be a list of [x, y, z] points, got shape {points.shape}"
@@ -148,6 +164,15 @@ class Scenario:
                 f"start_ee_velocity must be [vx, vy, vz], got {self.start_ee_velocity!r}"
             )
         object.__setattr__(self, "start_ee_velocity", velocity)
+        acceleration = tuple(
+            _finite(f"start_ee_acceleration[{i}]", v)
+            for i, v in enumerate(self.start_ee_acceleration)
+        )
+        if len(acceleration) != 3:
+            raise ScenarioError(
+                f"start_ee_acceleration must be [ax, ay, az], got {self.start_ee_acceleration!r}"
+            )
+        object.__setattr__(self, "start_ee_acceleration", acceleration)
         for name in ("eps", "lam", "safety_margin"):
             _finite(name, getattr(self, name))
         for name in ("eps", "lam", "safety_margin"):
@@ -181,7 +206,15 @@ class Scenario:
                 f"duration {self.duration} s / output_dt {self.output_dt} s gives more than "
                 f"{MAX_OUTPUT_SAMPLES} samples; expected a larger output_dt"
             )
-        for name in ("x", "y", "heading", "heading_rate", "shoulder_rate"):
+        for name in (
+            "x",
+            "y",
+            "heading",
+            "heading_rate",
+            "shoulder_rate",
+            "heading_acceleration",
+            "shoulder_acceleration",
+        ):
             _finite(f"start.{name}", getattr(self.start, name))
         for name in ("x", "y"):
             if abs(getattr(self.start, name)) > MAX_COORDINATE_M:
@@ -213,10 +246,12 @@ class Scenario:
             path["times"] = self.times.tolist()
         return {
             "name": self.name,
+            "method": self.method,
             "path": path,
             "start": dataclasses.asdict(self.start),
             "goal": {"heading": self.goal_heading, "shoulder": self.goal_shoulder},
             "start_ee_velocity": list(self.start_ee_velocity),
+            "start_ee_acceleration": list(self.start_ee_acceleration),
             "acceleration_bounds": {
                 "heading": list(self.heading_acceleration),
                 "shoulder": list(self.shoulder_acceleration),
@@ -233,7 +268,9 @@ class Scenario:
 
 
 _TOP_KEYS = {
+    "method",
     "start_ee_velocity",
+    "start_ee_acceleration",
     "name",
     "description",
     "path",
@@ -276,6 +313,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     defaults = Scenario.__dataclass_fields__
     kwargs: dict[str, Any] = {
         "name": str(data.get("name", "scenario")),
+        "method": str(data.get("method", defaults["method"].default)),
         "waypoints": waypoints,
         "duration": _number("path.duration", path.get("duration", defaults["duration"].default)),
         "times": None if path.get("times") is None else _array("path.times", path["times"]),
@@ -296,8 +334,9 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     for key in ("heading", "shoulder"):
         if key in bounds:
             kwargs[f"{key}_acceleration"] = _vector(f"acceleration_bounds.{key}", bounds[key], 2)
-    if "start_ee_velocity" in data:
-        kwargs["start_ee_velocity"] = _vector("start_ee_velocity", data["start_ee_velocity"], 3)
+    for key in ("start_ee_velocity", "start_ee_acceleration"):
+        if key in data:
+            kwargs[key] = _vector(key, data[key], 3)
     for key in ("via_points",):
         if key in data:
             value = data[key]

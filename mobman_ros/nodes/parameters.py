@@ -119,6 +119,11 @@ def planner_specs() -> list[ParameterSpec]:
     specs = [
         ParameterSpec("frame_id", "map", "planning frame of ee_path, obstacles and all outputs"),
         ParameterSpec(
+            "method",
+            str(scenario_defaults["method"].default),
+            "planning method: 'general' (any request) or 'paper' (Chen & Zalzala's exact method)",
+        ),
+        ParameterSpec(
             "state_timeout",
             1.0,
             "odom/joint_states older than this (s) are not used",
@@ -293,6 +298,7 @@ def planner_settings(values: Mapping[str, Any]) -> PlannerSettings:
         "ga": pick("ga."),
         "repair": pick("repair."),
         "name": "ros",
+        "method": values["method"],
     }
     robot = robot_from_parameters(values)
     template = scenario_from_dict(mapping).with_changes(robot=robot)

@@ -55,6 +55,8 @@ def test_planner_yaml_is_the_paper_mixed_scenario(config_dir, params_from_file):
     ours = settings.template.with_changes(waypoints=paper.waypoints).to_dict()
     expected = paper.to_dict()
     ours.pop("name"), expected.pop("name")
+    # the node plans every request with the general method; the scenario file is the paper's
+    assert (ours.pop("method"), expected.pop("method")) == ("general", "paper")
     assert ours == expected
     assert settings.frame_id == "map" and settings.replan_on_obstacles
     assert settings.static_obstacles == ()

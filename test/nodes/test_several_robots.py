@@ -165,8 +165,10 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         assert s.name.startswith(s.hardware_id + sn.SEPARATOR), (s.name, s.hardware_id)
     names = {s.name for s in statuses}
     for ns in NAMESPACES:
-        assert f"{ns}/{sn.PLANNER_NODE}: planning" in names
-        assert f"{ns}/{sn.FAKE_ROBOT_NODE}: execution" in names
+        planner = sn.fully_qualified_name(ns, sn.PLANNER_NODE)
+        robot = sn.fully_qualified_name(ns, sn.FAKE_ROBOT_NODE)
+        assert sn.PLANNER_PLANNING.full_name(planner) in names  # /robot1/mobman_planner: planning
+        assert sn.ROBOT_EXECUTION.full_name(robot) in names
 
     # services: each planner's services are under its namespace only
     services = dict(graph.probe.node.get_service_names_and_types())

@@ -65,8 +65,21 @@ def test_the_module_imports_no_ros(repo_root: Path) -> None:
     assert result.stdout.strip() == "[]"
 
 
-# "mobman_planner: planning" and the like, spelled as a literal (in code, not in prose).
-STATUS_LITERAL = re.compile(r"""["'][^"'\n]*mobman_(?:planner|fake_robot|recorder): """)
+# A status name spelled as a string literal: "mobman_planner: planning",
+# "/robot1/mobman_fake_robot: execution", f"{NODE}: inputs", f"{ns}/{node}: state" (not prose
+# in a docstring, which names a status between backticks).
+STATUS_LITERAL = re.compile(
+    r"""[fr]?["'](?:/?[\w/]*)?(?:mobman_(?:planner|fake_robot|recorder)|(?:\{[^}]*\}/?)+): """
+    r"(?:planning|inputs|robot state|state|execution)\b"
+)
+
+
+def test_the_literal_scanner_sees_every_spelling() -> None:
+    spelled = ['"mobman_planner: planning"', "'/robot1/mobman_fake_robot: execution'",
+               'f"{NODE}: inputs"', 'f"{ns}/{node}: state"']
+    prose = ["``mobman_planner: state``, 1 Hz", '"the planner: planning is slow"']
+    assert all(STATUS_LITERAL.search(text) for text in spelled)
+    assert not any(STATUS_LITERAL.search(text) for text in prose)
 
 
 def test_no_other_source_spells_a_status_name(repo_root: Path) -> None:

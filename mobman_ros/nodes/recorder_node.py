@@ -40,7 +40,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.recording.bag_writer import (
     BagWriter,
     OfferedQos,
@@ -48,7 +47,7 @@ from mobman_ros.recording.bag_writer import (
     new_bag_directory,
 )
 
-NODE_NAME = sn.RECORDER_NODE
+NODE_NAME = "mobman_recorder"
 DEFAULT_TOPICS = (
     "/ee_path",
     "/obstacles",

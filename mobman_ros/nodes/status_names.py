@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 PLANNER_NODE = "mobman_planner"
 FAKE_ROBOT_NODE = "mobman_fake_robot"
-RECORDER_NODE = "mobman_recorder"
 SEPARATOR = ": "  # between the node's name and the status topic
 
 

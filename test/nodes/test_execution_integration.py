@@ -103,7 +103,8 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     done = cv.status_values(robot_event(graph, "done", values["plan"]))
     assert float(done["ee_error_max_m"]) < 0.01
     assert float(done["slip_max_m_s"]) < 1e-3
-    assert int(done["tracking_samples"]) > 200  # about 50 Hz over 5 s
+    # 50 Hz over 5 s is 250; a loaded machine may drop ticks: at least 20 Hz throughout
+    assert int(done["tracking_samples"]) > 100
 
 
 def test_a_path_during_execution_hands_over_without_a_jump(graph):

@@ -154,15 +154,26 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
             if "plan" in cv.status_values(s) and cv.status_values(s)["plan"]
         }
         assert mentioned == {plans[ns]}, (ns, mentioned)
-    for topic in PLAN_TOPICS:  # nothing in the root namespace
-        assert graph.probe.messages(topic) == [], topic
+    # nothing of ours in the root namespace (another run that shares the ROS domain by
+    # chance may publish there: the checks are on our plans and our nodes, not on silence)
+    ours = set(plans.values())
+    for topic in PLAN_TOPICS:
+        leaked = {cv.stamp_text(cv.time_ns(m.header.stamp)) for m in graph.probe.messages(topic)}
+        assert not leaked & ours, (topic, leaked & ours)
 
-    # /diagnostics: every status names its node's fully qualified name, as hardware_id does
+    # /diagnostics: our nodes name every status by their fully qualified name, as hardware_id
+    nodes = {
+        sn.fully_qualified_name(ns, node)
+        for ns in NAMESPACES
+        for node in (sn.PLANNER_NODE, sn.FAKE_ROBOT_NODE)
+    }
     statuses = graph.statuses()
-    assert statuses
+    assert {s.hardware_id for s in statuses} >= nodes
     for s in statuses:
-        assert sn.namespace_of(s.name) in NAMESPACES, s.name
-        assert s.name.startswith(s.hardware_id + sn.SEPARATOR), (s.name, s.hardware_id)
+        if s.hardware_id in nodes:
+            assert s.name.startswith(s.hardware_id + sn.SEPARATOR), (s.name, s.hardware_id)
+        if cv.status_values(s).get("plan") in ours:  # whoever speaks of our plans is ours
+            assert s.hardware_id in nodes and sn.namespace_of(s.name) in NAMESPACES, s.name
     names = {s.name for s in statuses}
     for ns in NAMESPACES:
         planner = sn.fully_qualified_name(ns, sn.PLANNER_NODE)
@@ -170,9 +181,10 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         assert sn.PLANNER_PLANNING.full_name(planner) in names  # /robot1/mobman_planner: planning
         assert sn.ROBOT_EXECUTION.full_name(robot) in names
 
-    # services: each planner's services are under its namespace only
+    # services: each planner's services are under its namespace (and none in the root unless
+    # a planner of another run is there)
     services = dict(graph.probe.node.get_service_names_and_types())
     for ns in NAMESPACES:
         assert f"{ns}/{sn.PLANNER_NODE}/replan" in services
-    assert not [name for name in services if name.startswith(f"/{sn.PLANNER_NODE}/")]
-
+    if (sn.PLANNER_NODE, "/") not in graph.probe.node.get_node_names_and_namespaces():
+        assert not [name for name in services if name.startswith(f"/{sn.PLANNER_NODE}/")]

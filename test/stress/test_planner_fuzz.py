@@ -434,10 +434,13 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_
 
 
 @pytest.mark.integration
+@pytest.mark.timeout(900)  # its waits are on conditions; pytest-timeout is the hang guard only
 def test_a_hundred_hostile_messages_are_refused_and_the_node_still_plans(
     start_node, probe_for, figures, config_dir
 ):
-    # no 10k-pose path: over UDP one can take tens of seconds to arrive (see WINDOW_TIMEOUT_S)
+    # no 10k-pose path: over UDP one can take tens of seconds to arrive (see WINDOW_TIMEOUT_S).
+    # Under a CPU hog with the machine at load 8.7 on 2 cores it ran past the default 300 s
+    # (make test-repeat, 2026-12-15): the node handles the fuzz slower, never wrongly.
     run_fuzz(120, 7, start_node, probe_for, figures, config_dir, "planner_fuzz_fast", 0)
 
 

@@ -45,9 +45,10 @@ from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.sweep import first_contact, swept_step_collisions
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
 
-PLANNER, ROBOT = "mobman_planner", "mobman_fake_robot"
+PLANNER, ROBOT = sn.PLANNER_NODE, sn.FAKE_ROBOT_NODE
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 START = np.array([3.163, -0.581])
 NS = 1_000_000_000
@@ -150,13 +151,13 @@ class Rig:
         pytest.fail(f"{message}\nlast diagnostics:\n" + "\n".join(recent) + f"\n{logs}")
 
     def safety(self, since: int) -> list:
-        return [s for s in self.statuses(since) if s.name == f"{PLANNER}: safety"]
+        return [s for s in self.statuses(since) if sn.PLANNER_SAFETY.matches(s.name)]
 
     def robot_events(self, since: int, state: str) -> list:
         return [
             s
             for s in self.statuses(since)
-            if s.name.startswith(ROBOT) and cv.status_values(s).get("state") == state
+            if sn.is_robot(s.name) and cv.status_values(s).get("state") == state
         ]
 
     # actions -----------------------------------------------------------------------------
@@ -166,7 +167,7 @@ class Rig:
         self.path_pub.publish(cv.path_msg(PAPER_LINE, "map"))
         status = self.wait_status(
             lambda s: (
-                s.name == f"{PLANNER}: planning"
+                sn.PLANNER_PLANNING.matches(s.name)
                 and ("published" in s.message or s.level == DiagnosticStatus.ERROR)
             ),
             mark,
@@ -309,7 +310,7 @@ def obstacle_trial(rig: Rig, rng, index: int, trial: dict) -> None:
     mark = rig.mark()
     dropped_ns = time.time_ns()
     rig.publish_obstacle(obstacle_id, polygon)
-    first = rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    first = rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 10.0)
     decided = next(
         cv.time_ns(d.header.stamp)
         for d in rig.probe.messages("/diagnostics")
@@ -353,7 +354,7 @@ def obstacle_trial(rig: Rig, rng, index: int, trial: dict) -> None:
     mark = rig.mark()
     before = cv.odometry_pose(rig.probe.messages("odom")[-1])
     rig.publish_obstacle(obstacle_id, None)
-    idle = rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    idle = rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 10.0)
     assert cv.status_values(idle).get("action") == "idle", idle.message
     time.sleep(0.5)
     assert not [s for s in rig.statuses(mark) if "published" in s.message]
@@ -375,11 +376,11 @@ def stop_trial(rig: Rig, rng, index: int, trial: dict) -> None:
     # an obstacle far from the route first: the running plan is left alone
     mark = rig.mark()
     rig.publish_obstacle(50, square(np.array([20.0, 20.0]), 1.0))
-    keep = rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    keep = rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 10.0)
     assert cv.status_values(keep).get("action") == "keep going", keep.message
     mark = rig.mark()
     rig.publish_obstacle(50, None)
-    rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 10.0)
     assert not rig.probe.messages("stop_plans") or all(
         cv.time_ns(h.stamp) < stamp for h in rig.probe.messages("stop_plans")
     )
@@ -473,7 +474,7 @@ def on_robot_trial(rig: Rig, trial: dict) -> None:
     mark = rig.mark()
     sent = time.time_ns()
     rig.publish_obstacle(99, square(pose[:2], 0.6))
-    status = rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    status = rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 10.0)
     trial["decision"] = cv.status_values(status).get("action")
     trial["reason"] = status.message
     assert status.level == DiagnosticStatus.ERROR and "emergency stop" in status.message, (
@@ -487,7 +488,7 @@ def on_robot_trial(rig: Rig, trial: dict) -> None:
     assert rig.probe.call(Trigger, f"/{PLANNER}/cancel", Trigger.Request(), 10.0) is not None
     mark = rig.mark()
     rig.publish_obstacle(99, None)
-    rig.wait_status(lambda s: s.name == f"{PLANNER}: safety", mark, 10.0)
+    rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 10.0)
 
 
 def run(start_node, probe_for, figures, config_dir, name, obstacles, stops, seed) -> None:

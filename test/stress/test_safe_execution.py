@@ -18,8 +18,10 @@ long after the drop (``draw_trial``). Checks per trial:
 ``~/stop`` trials call the service at a random time during a plan: the robot is at rest by
 the time the answer stated (odom and joint_states rates zero, pose constant after it), the
 stop plan's samples keep the joint and torque bounds, and joint_states shows no position
-jump. The last trial publishes an obstacle on the robot while it moves: an ERROR emergency
-stop, the robot at rest, the planner alive. Figures go to runs/stress/safe_execution*.json.
+jump; before the first, a path that cannot be planned is published while the plan runs: the
+plan keeps running with a WARN. The last trial publishes an obstacle on the robot while it
+moves: an ERROR emergency stop, the robot at rest, the planner alive. Figures go to
+runs/stress/safe_execution*.json.
 """
 
 from __future__ import annotations
@@ -384,7 +386,15 @@ def stop_trial(rig: Rig, rng, index: int, trial: dict) -> None:
     assert not rig.probe.messages("stop_plans") or all(
         cv.time_ns(h.stamp) < stamp for h in rig.probe.messages("stop_plans")
     )
+    if index == 0:  # a replan that fails while the plan runs: it keeps running, a WARN
+        mark = rig.mark()
+        rig.path_pub.publish(cv.path_msg(np.array([[10.0, 10.0, 1.0], [11.0, 10.0, 1.0]]), "map"))
+        keep = rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 20.0)
+        assert keep.level == DiagnosticStatus.WARN, keep.message
+        assert keep.message.startswith("keep going: the replan failed"), keep.message
+        trial["failed_replan"] = keep.message
     sleep_until(stamp + int(at * NS))
+    assert time.time_ns() < stamp + int((t[-1] - 0.2) * NS), "the plan was nearly over"
     mark = rig.mark()
     response = rig.probe.call(Trigger, f"/{PLANNER}/stop", Trigger.Request(), 10.0)
     answered_ns = time.time_ns()

@@ -112,7 +112,11 @@ KEY_STATE = "state"
 KEY_EE_MAX = "ee_error_max_m"
 KEY_EE_RMS = "ee_error_rms_m"
 KEY_SLIP = "slip_max_m_s"
-ROBOT_STATES = ("queued", "executing", "done", "preempted", "refused", "idle", "reference")
+ROBOT_STATES = (
+    "queued", "executing", "done", "preempted", "refused", "idle", "reference",
+    "stopping", "stopped",  # a stop plan (msg_docs/safety.md): executing, done
+)
+FINAL_STATES = ("done", "preempted", "stopped")
 
 LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 _STAMP_TEXT = re.compile(r"^(\d+)\.(\d{9})$")
@@ -657,7 +661,7 @@ def executions(plans: Sequence[RecordedPlan], events: Sequence[RobotEvent],
         end, how, preempted = plan.end_ns, "done", False
         if not plan.duration:  # a stub of unknown length: until the robot said so
             ends = [e.time_ns for e in events if e.plan == plan.name
-                    and e.state in ("done", "preempted")]
+                    and e.state in FINAL_STATES]
             end = ends[-1] if ends else bag_end_ns if bag_end_ns is not None else plan.stamp_ns
         if k + 1 < len(kept) and kept[k + 1].stamp_ns < end:
             end, how, preempted = kept[k + 1].stamp_ns, f"preempted by {kept[k + 1].name}", True
@@ -677,8 +681,8 @@ def executions(plans: Sequence[RecordedPlan], events: Sequence[RobotEvent],
 def _final_robot_values(name: str, events: Sequence[RobotEvent]) -> dict[str, str]:
     """The last tracking figures the robot reported for plan ``name``: its done or
     preempted event, else its last executing status."""
-    final = [e for e in events if e.plan == name and e.state in ("done", "preempted")]
-    running = [e for e in events if e.plan == name and e.state == "executing"
+    final = [e for e in events if e.plan == name and e.state in FINAL_STATES]
+    running = [e for e in events if e.plan == name and e.state in ("executing", "stopping")
                and KEY_EE_MAX in e.values]
     chosen = final[-1] if final else running[-1] if running else None
     return dict(chosen.values) if chosen else {}

@@ -82,6 +82,10 @@ class Scenario:
     accelerations (eq 40), the optimizer's search box.
     method: "general" (the default planner for any request) or "paper" (the paper's exact
     method, which the paper table uses); see PLANNING_METHODS.
+    join_duration: seconds of the join (general method only, 0: none): waypoints[0] is then
+    where the end effector starts and the path proper, waypoints[1:], begins that long after
+    the start (with times, times[1] = join_duration); see EndEffectorPath and README,
+    "Model decisions". The duration includes it.
     """
 
     waypoints: np.ndarray
@@ -105,6 +109,7 @@ class Scenario:
     repair: RepairSettings = field(default_factory=RepairSettings)
     name: str = "scenario"
     method: str = "general"
+    join_duration: float = 0.0
 
     def __post_init__(self) -> None:
         points = np.asarray(self.waypoints, dtype=float)
@@ -153,6 +158,7 @@ class Scenario:
             )
         object.__setattr__(self, "waypoints", points)
         object.__setattr__(self, "times", times)
+        self._check_join(points, times)
         for name in ("goal_heading", "goal_shoulder"):
             if getattr(self, name) is not None:
                 _finite(name, getattr(self, name))
@@ -229,11 +235,45 @@ class Scenario:
         )
         object.__setattr__(self, "obstacles", polygons)
 
+    def _check_join(self, points: np.ndarray, times: np.ndarray | None) -> None:
+        join = _finite("path.join_duration", self.join_duration)
+        object.__setattr__(self, "join_duration", join)
+        if join == 0.0:
+            return
+        if join < 0.0 or self.method != "general":
+            raise ScenarioError(
+                f"path.join_duration must be >= 0 and needs method 'general', got {join} with "
+                f"method {self.method!r}"
+            )
+        if points.shape[0] < 3:
+            raise ScenarioError(
+                "a joined path needs the end effector's start and at least 2 path waypoints"
+            )
+        if times is not None and abs(times[1] - join) > 1e-9 * max(1.0, join):
+            raise ScenarioError(
+                f"path.times[1] must be the join's end, {join} s, got {times[1]} s"
+            )
+        if join >= self.duration:
+            raise ScenarioError(
+                f"path.join_duration {join} s leaves no time of the duration {self.duration} s"
+            )
+
     @property
     def path(self) -> EndEffectorPath:
-        """The end-effector path with its timing."""
+        """The end-effector path with its timing (the method's; see EndEffectorPath)."""
         velocity = np.asarray(self.start_ee_velocity) if any(self.start_ee_velocity) else None
-        return EndEffectorPath(self.waypoints, self.duration, self.times, velocity)
+        acceleration = (
+            np.asarray(self.start_ee_acceleration) if any(self.start_ee_acceleration) else None
+        )
+        return EndEffectorPath(
+            self.waypoints,
+            self.duration,
+            self.times,
+            velocity,
+            acceleration,
+            method=self.method,
+            join_duration=self.join_duration,
+        )
 
     def with_changes(self, **changes: Any) -> Scenario:
         """A copy with some fields replaced (validated again)."""
@@ -244,6 +284,8 @@ class Scenario:
         path: dict[str, Any] = {"waypoints": self.waypoints.tolist(), "duration": self.duration}
         if self.times is not None:
             path["times"] = self.times.tolist()
+        if self.join_duration:
+            path["join_duration"] = self.join_duration
         return {
             "name": self.name,
             "method": self.method,
@@ -294,7 +336,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         raise ScenarioError(f"a scenario must be a mapping of keys, got {type(data).__name__}")
     _only(data, _TOP_KEYS, "scenario")
     path = _section(data, "path")
-    _only(path, {"waypoints", "duration", "times"}, "path")
+    _only(path, {"waypoints", "duration", "times", "join_duration"}, "path")
     if "waypoints" not in path:
         raise ScenarioError("path.waypoints is missing: give at least one [x, y, z] point")
     waypoints = _array("path.waypoints", path["waypoints"])
@@ -317,6 +359,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         "waypoints": waypoints,
         "duration": _number("path.duration", path.get("duration", defaults["duration"].default)),
         "times": None if path.get("times") is None else _array("path.times", path["times"]),
+        "join_duration": _number("path.join_duration", path.get("join_duration", 0.0)),
         "start": StartState(
             **{k: (v if k == "elbow" else _number(f"start.{k}", v)) for k, v in start.items()}
         ),

@@ -1,11 +1,15 @@
-"""Time laws: the quintic of eqs 29-39 and cubic splines for paths and corrections.
+"""Time laws: the quintic of eqs 29-39, splines for paths and corrections, the join.
 
-All functions return ``(position, velocity, acceleration)`` triples and broadcast over
+The paper's method times its path by cubic splines (section 5); the general method by C4
+quintic splines and a septic rest-to-rest law, with a degree-7 join from where the end
+effector is onto a path that starts elsewhere (README, "Model decisions"). Functions return
+``(position, velocity, acceleration)`` triples (or lists of derivatives) and broadcast over
 leading axes. Times in seconds.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -207,29 +211,307 @@ def rest_to_rest(duration: float, t: np.ndarray) -> Profile:
     )
 
 
+# -- the general method's path: C4 quintic splines, a septic time law and a smooth join ---
+
+
+def polynomial_derivatives(coefficients: np.ndarray, t: np.ndarray, count: int) -> list[np.ndarray]:
+    """Value and the first ``count`` derivatives of polynomials at local times ``t``.
+
+    coefficients: (..., K) lowest power first; t: broadcasting with ``coefficients[..., 0]``.
+    Returns ``count + 1`` arrays (order 0 first).
+    """
+    c = np.asarray(coefficients, float)
+    t = np.asarray(t, float)
+    out = []
+    for order in range(count + 1):
+        value = np.zeros(np.broadcast_shapes(c.shape[:-1], t.shape))
+        for k in range(c.shape[-1] - 1, order - 1, -1):  # Horner on the differentiated series
+            factor = math.perm(k, order)
+            value = value * t + factor * c[..., k]
+        out.append(value)
+    return out
+
+
+def septic_rest_to_rest(duration: float, t: np.ndarray, count: int = 4) -> list[np.ndarray]:
+    """Septic smoothstep ``sigma = 35 s^4 - 84 s^5 + 70 s^6 - 20 s^7``, ``s = t / duration``.
+
+    It goes from 0 to 1 with zero rate, acceleration and jerk at both ends, so a path timed
+    by it starts and ends at rest with zero acceleration (MODEL.md, the general method).
+    Returns sigma and its first ``count`` time derivatives (1/s^k); held outside [0, T].
+    """
+    t = np.asarray(t, float)
+    s = np.clip(t / duration, 0.0, 1.0)
+    inside = (t >= 0.0) & (t <= duration)
+    coefficients = np.array([0.0, 0.0, 0.0, 0.0, 35.0, -84.0, 70.0, -20.0])
+    values = polynomial_derivatives(coefficients, s, count)
+    return [values[0]] + [
+        np.where(inside, v / duration**k, 0.0) for k, v in enumerate(values[1:], start=1)
+    ]
+
+
+def quintic_spline_rates(
+    knots: np.ndarray,
+    values: np.ndarray,
+    start: tuple[np.ndarray, np.ndarray],
+    end: tuple[np.ndarray, np.ndarray],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Knot velocities and accelerations (N, D) of the C4 quintic spline through ``values``.
+
+    knots: (N,) strictly increasing, N >= 2; values: (N, D); start, end: (velocity,
+    acceleration) at the first and last knot, each (D,). Each interval is the quintic of eqs
+    29-39 fixed by position, velocity and acceleration at its ends; continuity of jerk and
+    snap at the N - 2 inner knots closes the 2N x 2N system (solved densely).
+    """
+    knots = np.asarray(knots, float)
+    values = np.asarray(values, float)
+    n, dims = values.shape
+    size = 2 * n  # unknowns [v_0, a_0, v_1, a_1, ...]
+    lhs = np.zeros((size, size))
+    rhs = np.zeros((size, dims))
+    lhs[0, 0] = lhs[1, 1] = lhs[-2, -2] = lhs[-1, -1] = 1.0
+    rhs[0], rhs[1] = start
+    rhs[-2], rhs[-1] = end
+    h = np.diff(knots)
+    delta = np.diff(values, axis=0)
+    for j in range(1, n - 1):
+        hl, hr = h[j - 1], h[j]
+        jerk, snap = 2 * j, 2 * j + 1
+        # jerk at the end of interval j-1 minus jerk at the start of interval j
+        # end: (60 D - (24 v0 + 36 v1) h - (3 a0 - 9 a1) h^2) / h^3 (left interval)
+        # start: (60 D - (36 v0 + 24 v1) h - (9 a0 - 3 a1) h^2) / h^3 (right interval)
+        lhs[jerk, 2 * j - 2] = -24 / hl**2
+        lhs[jerk, 2 * j - 1] = -3 / hl
+        lhs[jerk, 2 * j] = -36 / hl**2 + 36 / hr**2
+        lhs[jerk, 2 * j + 1] = 9 / hl + 9 / hr
+        lhs[jerk, 2 * j + 2] = 24 / hr**2
+        lhs[jerk, 2 * j + 3] = -3 / hr
+        rhs[jerk] = -60 * delta[j - 1] / hl**3 + 60 * delta[j] / hr**3
+        # snap: end (360 D - (168 v0 + 192 v1) h - (24 a0 - 36 a1) h^2) / h^4,
+        # start (-360 D + (192 v0 + 168 v1) h + (36 a0 - 24 a1) h^2) / h^4
+        lhs[snap, 2 * j - 2] = -168 / hl**3
+        lhs[snap, 2 * j - 1] = -24 / hl**2
+        lhs[snap, 2 * j] = -192 / hl**3 - 192 / hr**3
+        lhs[snap, 2 * j + 1] = 36 / hl**2 - 36 / hr**2
+        lhs[snap, 2 * j + 2] = -168 / hr**3
+        lhs[snap, 2 * j + 3] = 24 / hr**2
+        rhs[snap] = -360 * delta[j - 1] / hl**4 - 360 * delta[j] / hr**4
+    solution = np.linalg.solve(lhs, rhs)
+    return solution[0::2], solution[1::2]
+
+
+@dataclass(frozen=True)
+class QuinticSpline:
+    """A C4 piecewise quintic through ``values`` (N, D) at ``knots`` (N,).
+
+    start, end: (velocity, acceleration) at the ends (units of values per unit of knot and
+    its square). Outside the knots it holds its end value at rest.
+    """
+
+    knots: np.ndarray
+    values: np.ndarray
+    start: tuple[np.ndarray, np.ndarray]
+    end: tuple[np.ndarray, np.ndarray]
+
+    def coefficients(self) -> np.ndarray:
+        """Local coefficients (N - 1, D, 6) of every interval, lowest power first."""
+        cached = self.__dict__.get("_coefficients")
+        if cached is None:
+            vel, acc = quintic_spline_rates(self.knots, self.values, self.start, self.end)
+            h = np.diff(self.knots)[:, None]
+            cached = quintic_coefficients(
+                self.values[:-1], self.values[1:], h, acc[:-1], acc[1:], vel[:-1], vel[1:]
+            )
+            object.__setattr__(self, "_coefficients", cached)
+        return cached
+
+    def derivatives(self, t: np.ndarray, count: int = 4, side: str = "right") -> list[np.ndarray]:
+        """Value and ``count`` derivatives at ``t`` (S,): ``count + 1`` arrays (S, D).
+
+        side: at a knot, the interval to its ``"right"`` or its ``"left"`` (for one-sided
+        limits in tests). Beyond the ends the value is held and the derivatives are zero.
+        """
+        knots = np.asarray(self.knots, float)
+        t = np.asarray(t, float)
+        clamped = np.clip(t, knots[0], knots[-1])
+        k = np.searchsorted(knots, clamped, side="right" if side == "right" else "left") - 1
+        k = np.clip(k, 0, knots.size - 2)
+        local = (clamped - knots[k])[:, None]
+        out = polynomial_derivatives(self.coefficients()[k], local, count)
+        outside = ((t < knots[0]) | (t > knots[-1]))[:, None]
+        return [out[0]] + [np.where(outside, 0.0, d) for d in out[1:]]
+
+
+def join_coefficients(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray],
+    end: list[np.ndarray],
+    duration: float,
+) -> np.ndarray:
+    """The join: the degree-7 polynomial (8, D) from a state to a path's start, lowest first.
+
+    start: position, velocity, acceleration (D,) at local time 0 (the end effector now);
+    end: position and its first four derivatives (D,) at ``duration`` (the path's start), so
+    the joined path is C4 where the join meets it and continuous in acceleration at 0.
+    """
+    lhs = np.zeros((8, 8))
+    rhs = np.zeros((8, np.asarray(start[0]).size))
+    for order in range(3):  # derivatives 0..2 at t = 0
+        lhs[order, order] = math.factorial(order)
+        rhs[order] = start[order]
+    for order in range(5):  # derivatives 0..4 at t = duration
+        for k in range(order, 8):
+            lhs[3 + order, k] = math.perm(k, order) * duration ** (k - order)
+        rhs[3 + order] = end[order]
+    return np.linalg.solve(lhs, rhs)
+
+
+@dataclass(frozen=True)
+class SmoothPath:
+    """The general method's end-effector path (m, ``map``): C4 in time, see EndEffectorPath."""
+
+    waypoints: np.ndarray
+    duration: float
+    times: np.ndarray | None
+    start_velocity: np.ndarray
+    start_acceleration: np.ndarray
+
+    def derivatives(self, t: np.ndarray, count: int = 4) -> list[np.ndarray]:
+        """Position and its first ``count`` (<= 4) time derivatives at ``t`` (S,), (S, 3) each."""
+        t = np.asarray(t, float)
+        points = np.asarray(self.waypoints, float)
+        zero = np.zeros(3)
+        moving = bool(np.any(self.start_velocity) or np.any(self.start_acceleration))
+        knots = None if self.times is None else np.asarray(self.times, float)
+        if knots is None and moving:
+            chord = np.linalg.norm(np.diff(points, axis=0), axis=1)
+            knots = self.duration * np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
+        if knots is not None:
+            spline = QuinticSpline(
+                knots, points, (self.start_velocity, self.start_acceleration), (zero, zero)
+            )
+            return spline.derivatives(t, count)
+        chord = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+        length = chord[-1]
+        if length == 0.0:
+            held = np.broadcast_to(points[0], t.shape + (3,)).copy()
+            return [held] + [np.zeros(t.shape + (3,)) for _ in range(count)]
+        tangents = np.diff(points[[0, 1, -2, -1]], axis=0)[[0, 2]]
+        tangents = tangents / np.linalg.norm(tangents, axis=1, keepdims=True)
+        geometric = QuinticSpline(chord, points, (tangents[0], zero), (tangents[1], zero))
+        sigma = septic_rest_to_rest(self.duration, t, count)
+        s = [sigma[0] * length] + [d * length for d in sigma[1:]]
+        g = geometric.derivatives(s[0], count)
+        return _compose(g, [d[:, None] for d in s], count)
+
+
+def _compose(g: list[np.ndarray], s: list[np.ndarray], count: int) -> list[np.ndarray]:
+    """Time derivatives of ``g(s(t))`` up to order ``count`` <= 4 (Faa di Bruno)."""
+    out = [g[0]]
+    if count >= 1:
+        out.append(g[1] * s[1])
+    if count >= 2:
+        out.append(g[2] * s[1] ** 2 + g[1] * s[2])
+    if count >= 3:
+        out.append(g[3] * s[1] ** 3 + 3 * g[2] * s[1] * s[2] + g[1] * s[3])
+    if count >= 4:
+        out.append(
+            g[4] * s[1] ** 4
+            + 6 * g[3] * s[1] ** 2 * s[2]
+            + g[2] * (3 * s[2] ** 2 + 4 * s[1] * s[3])
+            + g[1] * s[4]
+        )
+    return out
+
+
 @dataclass(frozen=True)
 class EndEffectorPath:
-    """The end-effector path the arm must follow, in ``map`` (m), starting and ending at rest.
+    """The end-effector path the arm must follow, in ``map`` (m), ending at rest.
 
     waypoints: (K, 3) positions, K >= 2. times: optional (K,) strictly increasing stamps (s,
-    first = 0): the path is then the clamped cubic spline through ``(times, waypoints)``.
-    Without times, the geometric path is the natural cubic spline through the waypoints in
-    chord length, traversed with the rest-to-rest cubic time law over ``duration``; for two
-    waypoints this is the straight line of the paper's section 5. start_velocity: optional
-    (3,) end-effector velocity at t = 0 (m/s) for a plan that starts moving (a handover);
-    the waypoints are then timed by chord length and the spline starts with that slope.
+    first = 0). start_velocity, start_acceleration: optional (3,) end-effector velocity (m/s)
+    and acceleration (m/s^2) at t = 0 for a plan that starts moving (a handover).
+
+    method ``"paper"`` (section 5): with times, the clamped cubic spline through ``(times,
+    waypoints)``; without, the natural cubic spline through the waypoints in chord length,
+    traversed with the rest-to-rest cubic time law over ``duration`` (for two waypoints the
+    straight line of the paper); in motion the waypoints are timed by chord length and the
+    spline starts with the start velocity. It is C2: its jerk jumps at the knots.
+
+    method ``"general"``: the same timing with C4 quintic splines (:class:`QuinticSpline`)
+    and the septic law (:func:`septic_rest_to_rest`), so from rest it starts and ends with
+    zero velocity and acceleration, and in motion it starts with the start velocity and
+    acceleration. join_duration > 0 (s): waypoints[0] is where the end effector is and the
+    path proper (waypoints[1:], from rest, its stamps shifted to start at join_duration)
+    begins join_duration after the start; the join is the degree-7 polynomial
+    (:func:`join_coefficients`) from the start state onto the path proper's start, matching
+    it up to the fourth derivative, so the whole path is C4 after t = 0.
     """
 
     waypoints: np.ndarray
     duration: float
     times: np.ndarray | None = None
     start_velocity: np.ndarray | None = None
+    start_acceleration: np.ndarray | None = None
+    method: str = "general"
+    join_duration: float = 0.0
 
     def sample(self, t: np.ndarray) -> Profile:
         """Position, velocity, acceleration at times ``t`` (S,): three (S, 3) arrays."""
+        if self.method == "paper":
+            return self._sample_paper(np.asarray(t, float))
+        pos, vel, acc = self.derivatives(t, 2)
+        return pos, vel, acc
+
+    def derivatives(self, t: np.ndarray, count: int = 4) -> list[np.ndarray]:
+        """Position and its first ``count`` (<= 4) time derivatives at ``t`` (S,), (S, 3) each.
+
+        The general method only (the paper's cubic path has no third derivative to speak of).
+        """
+        if self.method == "paper":
+            raise ValueError("derivatives beyond the acceleration exist only for 'general'")
         t = np.asarray(t, float)
+        if self.join_duration <= 0.0:
+            return self._smooth(self.waypoints, self.duration, self.times, moving=True).derivatives(
+                t, count
+            )
+        join = self.join_duration
+        after = self.proper().derivatives(t - join, count)
+        before = _join_values(self.join_polynomial(), t, join, count)
+        joining = (t < join)[:, None]
+        return [np.where(joining, b, a) for b, a in zip(before, after, strict=True)]
+
+    def proper(self) -> SmoothPath:
+        """The path proper after the join (from rest, its own clock starting at 0)."""
+        points = np.asarray(self.waypoints, float)[1:]
+        times = None
+        if self.times is not None:
+            times = np.asarray(self.times, float)[1:]
+            times = times - times[0]
+        return self._smooth(points, self.duration - self.join_duration, times, moving=False)
+
+    def join_polynomial(self) -> np.ndarray:
+        """Coefficients (8, 3) of the join in local time from 0 to ``join_duration``."""
+        cached = self.__dict__.get("_join")
+        if cached is None:
+            start = (
+                np.asarray(self.waypoints, float)[0],
+                _vector(self.start_velocity),
+                _vector(self.start_acceleration),
+            )
+            end = [d[0] for d in self.proper().derivatives(np.array([0.0]), 4)]
+            cached = join_coefficients(start, end, self.join_duration)
+            object.__setattr__(self, "_join", cached)
+        return cached
+
+    def _smooth(
+        self, points: np.ndarray, duration: float, times: np.ndarray | None, moving: bool
+    ) -> SmoothPath:
+        velocity = _vector(self.start_velocity) if moving else np.zeros(3)
+        acceleration = _vector(self.start_acceleration) if moving else np.zeros(3)
+        return SmoothPath(np.asarray(points, float), duration, times, velocity, acceleration)
+
+    def _sample_paper(self, t: np.ndarray) -> Profile:
         points = np.asarray(self.waypoints, float)
-        start_velocity = np.zeros(3) if self.start_velocity is None else self.start_velocity
+        start_velocity = _vector(self.start_velocity)
         knots = self.times
         if knots is None and np.any(start_velocity):
             # moving start: time the waypoints by chord length, clamped to that velocity
@@ -250,3 +532,15 @@ class EndEffectorPath:
         geo, geo_s, geo_ss = evaluate_hermite(chord, points.T, slopes.T, sigma * length)
         s_d, s_dd = sigma_d * length, sigma_dd * length
         return geo.T, (geo_s * s_d).T, (geo_ss * s_d**2 + geo_s * s_dd).T
+
+
+def _join_values(
+    coefficients: np.ndarray, t: np.ndarray, join: float, count: int
+) -> list[np.ndarray]:
+    """The join polynomial (8, 3) and its derivatives at ``min(t, join)``, (S, 3) each."""
+    local = np.clip(t, 0.0, join)[:, None]
+    return polynomial_derivatives(coefficients.T[None, :, :], local, count)
+
+
+def _vector(value: np.ndarray | None) -> np.ndarray:
+    return np.zeros(3) if value is None else np.asarray(value, float)

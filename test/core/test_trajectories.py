@@ -332,7 +332,7 @@ A, B = np.array([2.0, 0.0, 1.0]), np.array([-2.0, 2.0, 2.0])  # the paper's stra
 
 
 def test_untimed_straight_line_is_the_papers_cubic():
-    path = EndEffectorPath(np.stack((A, B)), 5.0)
+    path = EndEffectorPath(np.stack((A, B)), 5.0, method="paper")
     t = np.linspace(0.0, 5.0, 26)
     pos, vel, acc = path.sample(t)
     tau = (t / 5.0)[:, None]
@@ -357,7 +357,7 @@ CURVE = np.array([[2.0, 0.0, 1.0], [1.0, 0.8, 1.4], [-0.5, 1.2, 1.3], [-2.0, 2.0
 
 
 def test_untimed_curve_passes_every_waypoint_and_starts_and_ends_at_rest():
-    path = EndEffectorPath(CURVE, 6.0)
+    path = EndEffectorPath(CURVE, 6.0, method="paper")
     _assert_path(path)
     # the geometric path is in chord length: waypoint k at sigma(t_k) = chord_k / length
     chord = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(CURVE, axis=0), axis=1))))
@@ -367,9 +367,10 @@ def test_untimed_curve_passes_every_waypoint_and_starts_and_ends_at_rest():
         np.testing.assert_allclose(path.sample(np.array([6.0 * tau]))[0][0], CURVE[k], atol=1e-9)
 
 
-def test_timed_path_is_a_clamped_c2_spline_through_its_stamps():
+@pytest.mark.parametrize("method", ["paper", "general"])
+def test_timed_path_is_a_clamped_spline_through_its_stamps(method):
     times = np.array([0.0, 1.0, 2.5, 4.0])
-    path = EndEffectorPath(CURVE, 4.0, times)
+    path = EndEffectorPath(CURVE, 4.0, times, method=method)
     _assert_path(path)
     np.testing.assert_allclose(path.sample(times)[0], CURVE, atol=1e-12)
     left = path.sample(times[1:-1] - 1e-9)[2]
@@ -377,11 +378,12 @@ def test_timed_path_is_a_clamped_c2_spline_through_its_stamps():
     np.testing.assert_allclose(left, right, atol=1e-5)
 
 
+@pytest.mark.parametrize("method", ["paper", "general"])
 @pytest.mark.parametrize("timed", [False, True], ids=["untimed", "timed"])
-def test_path_with_a_start_velocity(timed):
+def test_path_with_a_start_velocity(timed, method):
     v0 = np.array([-0.3, 0.2, 0.1])
     times = np.array([0.0, 1.5, 3.0, 5.0]) if timed else None
-    path = EndEffectorPath(CURVE, 5.0, times, v0)
+    path = EndEffectorPath(CURVE, 5.0, times, v0, method=method)
     _assert_path(path, v0)
     if not timed:
         # untimed with a start velocity: the waypoints are stamped by chord length
@@ -390,16 +392,19 @@ def test_path_with_a_start_velocity(timed):
         np.testing.assert_allclose(path.sample(stamps)[0], CURVE, atol=1e-12)
 
 
-def test_path_of_one_repeated_point_stands_still():
+@pytest.mark.parametrize("method", ["paper", "general"])
+def test_path_of_one_repeated_point_stands_still(method):
     point = np.array([0.5, -0.2, 1.5])
-    pos, vel, acc = EndEffectorPath(np.stack((point, point)), 3.0).sample(np.linspace(0, 3, 7))
+    path = EndEffectorPath(np.stack((point, point)), 3.0, method=method)
+    pos, vel, acc = path.sample(np.linspace(0, 3, 7))
     np.testing.assert_allclose(pos, np.broadcast_to(point, (7, 3)))
     np.testing.assert_array_equal(vel, 0.0)
     np.testing.assert_array_equal(acc, 0.0)
 
 
-def test_path_sample_shapes():
-    path = EndEffectorPath(np.stack((A, B)), 5.0)
+@pytest.mark.parametrize("method", ["paper", "general"])
+def test_path_sample_shapes(method):
+    path = EndEffectorPath(np.stack((A, B)), 5.0, method=method)
     for out in path.sample(np.linspace(0, 5, 9)):
         assert out.shape == (9, 3)
     assert math.isclose(path.sample(np.array([2.5]))[0][0, 2], 1.5)

@@ -23,3 +23,15 @@ class UnreachableError(PlanningInputError):
 
 class CollisionError(PlanningInputError):
     """The start state puts the platform footprint on an obstacle."""
+
+
+class JoinError(PlanningInputError):
+    """The path starts too far from the end effector to be joined onto (distance, limit)."""
+
+
+class BlockedError(PlanningInputError):
+    """An obstacle covers the path so that no platform position can reach it."""
+
+
+class GoalUnreachableError(UnreachableError):
+    """The path's end point cannot be reached with the goal shoulder (or any shoulder)."""

@@ -2,29 +2,84 @@
 
 A plan normally starts at rest (MODEL.md). When a new path arrives while the robot is
 executing, the new plan starts at a *handover* time in the near future, from the state the
-running plan will have then, with that state's velocities: the encoded quintics take the
-start rates (eqs 34-35), the end-effector path starts with the current end-effector
-velocity, so positions and velocities are continuous across the switch.
+running plan will have then: its positions, velocities and accelerations (``q, qd, qdd``),
+so positions, velocities and torques are continuous across the switch.
+
+Where the path's first point is away from the end effector, the general method *joins* it:
+the plan first runs a smooth degree-7 blend (:func:`~mobman_ros.core.trajectories.
+join_coefficients`) from where the end effector is, with its velocity and acceleration, onto
+the path's start, matching the path there up to the fourth derivative; then it runs the path
+as requested (from rest at its first point). The join takes :func:`join_duration` seconds,
+added to the path's time. The paper's method keeps its old join: the current end-effector
+position is prefixed to the path, and its cubic spline turns a corner there.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mobman_ros.core.kinematics import ee_velocity, forward_kinematics
+from mobman_ros.core.errors import JoinError
+from mobman_ros.core.kinematics import ee_acceleration, ee_velocity, forward_kinematics
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.scenario import Scenario, StartState
-from mobman_ros.core.trajectories import interpolate_quintic
+from mobman_ros.core.trajectories import (
+    SmoothPath,
+    interpolate_quintic,
+    join_coefficients,
+    polynomial_derivatives,
+)
 
-# A path whose first point is farther than this from the current end-effector is joined to
-# it by prefixing the current end-effector position, m.
+# A path whose first point is at most this far from the current end effector starts there
+# (its first point is replaced by the end effector's position); farther, it is joined, m.
 JOIN_TOLERANCE = 0.01
+# The farthest first point that is joined; beyond it the request is refused (JoinError), m.
+MAX_JOIN_DISTANCE = 1.0
+# The join's end-effector speed and acceleration stay within these (or within the start
+# speed and acceleration, in motion, when those are larger): m/s, m/s^2.
+JOIN_SPEED = 0.5
+JOIN_ACCELERATION = 1.0
+# The join's duration is the shortest of MIN_JOIN_DURATION * JOIN_DURATION_STEP^k, k = 0..
+# JOIN_DURATION_STEPS - 1, that keeps both bounds on JOIN_SAMPLES samples of the join, s.
+MIN_JOIN_DURATION = 0.5
+JOIN_DURATION_STEP = 1.05
+JOIN_DURATION_STEPS = 120
+JOIN_SAMPLES = 200
 
 
 def state_at(plan: Plan, elapsed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``q, qd, qdd`` (6,) of a plan ``elapsed`` seconds after its start (clamped to its end)."""
     q, qd, qdd = interpolate_quintic(plan.t, plan.q, plan.qd, plan.qdd, np.array([elapsed]))
     return q[0], qd[0], qdd[0]
+
+
+def join_duration(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray], proper: SmoothPath
+) -> float:
+    """Seconds of the join from ``start`` (position, velocity, acceleration (3,)) onto
+    ``proper``'s start: the shortest on the documented grid whose peak end-effector speed and
+    acceleration stay within JOIN_SPEED and JOIN_ACCELERATION (or the start's, if larger).
+
+    Raises JoinError when no duration on the grid keeps them (not seen in practice: the grid
+    reaches about 170 s).
+    """
+    end = [d[0] for d in proper.derivatives(np.array([0.0]), 4)]
+    speed_cap = max(JOIN_SPEED, float(np.linalg.norm(start[1])) * (1.0 + 1e-9))
+    accel_cap = max(JOIN_ACCELERATION, float(np.linalg.norm(start[2])) * (1.0 + 1e-9))
+    s = np.linspace(0.0, 1.0, JOIN_SAMPLES)
+    for k in range(JOIN_DURATION_STEPS):
+        duration = MIN_JOIN_DURATION * JOIN_DURATION_STEP**k
+        coefficients = join_coefficients(start, end, duration)
+        _, vel, acc = polynomial_derivatives(coefficients.T[None], (s * duration)[:, None, None], 2)
+        if (
+            np.linalg.norm(vel, axis=-1).max() <= speed_cap
+            and np.linalg.norm(acc, axis=-1).max() <= accel_cap
+        ):
+            return float(duration)
+    longest = MIN_JOIN_DURATION * JOIN_DURATION_STEP ** (JOIN_DURATION_STEPS - 1)
+    raise JoinError(
+        f"no join of at most {longest:.0f} s keeps the end effector within "
+        f"{speed_cap:.2f} m/s and {accel_cap:.2f} m/s^2"
+    )
 
 
 def scenario_from_state(
@@ -34,40 +89,78 @@ def scenario_from_state(
     times: np.ndarray | None = None,
     qd: np.ndarray | None = None,
     duration: float | None = None,
+    qdd: np.ndarray | None = None,
 ) -> Scenario:
-    """A scenario that starts at robot state ``q`` (6,) (and rates ``qd``, default at rest).
+    """A scenario that starts at robot state ``q`` (6,) with rates ``qd`` and ``qdd`` (6,)
+    (default: at rest). The elbow branch is the current one.
 
-    The path is ``waypoints`` (K, 3), with the current end-effector position prefixed when it
-    is more than JOIN_TOLERANCE from the first waypoint (stamps, when given, are then shifted
-    so the join takes the time of one average segment). The elbow branch is the current one.
+    The path is ``waypoints`` (K, 3) with optional stamps ``times`` (K,) (or the template's
+    duration, or ``duration``, s). A first point within JOIN_TOLERANCE of the end effector is
+    replaced by its position. Farther: the general method joins the path (module docstring;
+    the scenario's ``join_duration``, added to the path's time; JoinError beyond
+    MAX_JOIN_DISTANCE), the paper's method prefixes the end-effector position (stamps, when
+    given, shifted so that the prefix takes the time of one average segment). A single
+    waypoint is the straight line to it from the end effector, in the path's time.
     """
     q = np.asarray(q, dtype=float)
     qd = np.zeros(6) if qd is None else np.asarray(qd, dtype=float)
+    qdd = np.zeros(6) if qdd is None else np.asarray(qdd, dtype=float)
+    moving = bool(np.any(np.abs(qd) > 1e-9))
+    if not moving:
+        qd, qdd = np.zeros(6), np.zeros(6)
     points = np.atleast_2d(np.asarray(waypoints, dtype=float))
-    here = forward_kinematics(template.robot, q)
-    if points.size == 0 or np.linalg.norm(points[0] - here) > JOIN_TOLERANCE:
-        if times is not None and len(times) > 0:
-            times = np.asarray(times, dtype=float)
-            step = (times[-1] - times[0]) / max(len(times) - 1, 1) if len(times) > 1 else 1.0
-            times = np.concatenate(([times[0] - step], times))
-        points = np.vstack((here, points)) if points.size else here[None, :]
+    times = None if times is None or len(times) == 0 else np.asarray(times, dtype=float)
+    duration = template.duration if duration is None else duration
+    robot = template.robot
+    here = forward_kinematics(robot, q)
+    velocity = ee_velocity(robot, q, qd)
+    acceleration = ee_acceleration(robot, q, qd, qdd)
+    join = 0.0
+    far = points.size == 0 or np.linalg.norm(points[0] - here) > JOIN_TOLERANCE
+    if template.method == "paper" or points.shape[0] < 2:
+        if far:
+            if times is not None:
+                step = (times[-1] - times[0]) / max(len(times) - 1, 1) if len(times) > 1 else 1.0
+                times = np.concatenate(([times[0] - step], times))
+            points = np.vstack((here, points)) if points.size else here[None, :]
+        else:
+            points = points.copy()
+            points[0] = here
+    elif far:
+        distance = float(np.linalg.norm(points[0] - here))
+        if distance > MAX_JOIN_DISTANCE:
+            raise JoinError(
+                f"the path starts {distance:.3f} m from the end effector at "
+                f"{np.round(here, 3).tolist()}; at most {MAX_JOIN_DISTANCE:.2f} m can be "
+                "joined: start the path nearer the end effector"
+            )
+        proper_times = None if times is None else times - times[0]
+        proper_duration = duration if times is None else float(proper_times[-1])
+        proper = SmoothPath(points, proper_duration, proper_times, np.zeros(3), np.zeros(3))
+        join = join_duration((here, velocity, acceleration), proper)
+        points = np.vstack((here, points))
+        if times is not None:
+            times = np.concatenate(([0.0], join + proper_times))
+        duration = join + proper_duration
     else:
         points = points.copy()
         points[0] = here
-    moving = bool(np.any(np.abs(qd) > 1e-9))
     start = StartState(
         x=float(q[0]),
         y=float(q[1]),
         heading=float(q[2]),
         elbow="up" if q[5] <= 0 else "down",
-        heading_rate=float(qd[2]) if moving else 0.0,
-        shoulder_rate=float(qd[4]) if moving else 0.0,
+        heading_rate=float(qd[2]),
+        shoulder_rate=float(qd[4]),
+        heading_acceleration=float(qdd[2]),
+        shoulder_acceleration=float(qdd[4]),
     )
-    velocity = tuple(ee_velocity(template.robot, q, qd).tolist()) if moving else (0.0, 0.0, 0.0)
     return template.with_changes(
         waypoints=points,
         times=times,
-        duration=template.duration if duration is None else duration,
+        duration=duration,
         start=start,
-        start_ee_velocity=velocity,
+        start_ee_velocity=tuple(velocity.tolist()),
+        start_ee_acceleration=tuple(acceleration.tolist()),
+        join_duration=join,
     )

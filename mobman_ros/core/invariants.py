@@ -1,10 +1,23 @@
-"""What every published plan must satisfy, at every sample (end of MODEL.md).
+"""What every published plan must satisfy, at every sample (MODEL.md, "What every published
+plan must satisfy").
 
 :func:`plan_violations` returns one line per broken invariant (empty when the plan is
 good); the planner publishes only plans with none, and the tests check the same function.
+Each line says which quantity, where (time) and by how much.
+
+Derivatives: ``qd`` and ``qdd`` must be the true derivatives of the plan's motion. Given the
+motion itself (``resample``: times -> q, qd, qdd, e.g. the planning problem's sampler), the
+plan's rows must be the motion's at the plan's times, and the motion's rates must agree with
+central differences of its positions on a resampling at ``output_dt / RESAMPLE_FACTOR``
+(where a difference can tell: its error is second order in that spacing even at a spline
+knot). Without the motion (a plan read from a file), the rows are checked by integral
+forms at the plan's own spacing: the increments of ``q`` against the Hermite-corrected
+trapezoid of ``qd`` and ``qdd``, and those of ``qd`` against Simpson's rule over ``qdd``.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -12,14 +25,26 @@ from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.kinematics import ee_velocity, forward_kinematics
 from mobman_ros.core.plan import Plan
-from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.robot import ACTUATOR_NAMES, RobotParams
+from mobman_ros.core.trajectories import sample_times
+
+# The motion of a plan: sample times (S,) -> q, qd, qdd, each (S, 6).
+Resample = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 EE_TOLERANCE = 1e-3  # m, FK(q) against ee_ref
 SLIP_FRACTION = 1e-3  # lateral speed as a fraction of the peak platform speed
 REST_TOLERANCE = 1e-9  # qd at both ends
-# qd, qdd against central differences of q, qd: |error| <= this x (peak |rate| + 1e-3).
+# Derivative checks: |error| <= DERIVATIVE_FRACTION x (peak |rate| + DERIVATIVE_FLOOR).
 DERIVATIVE_FRACTION = 0.02
+DERIVATIVE_FLOOR = 1e-3
+RESAMPLE_FACTOR = 10  # the resampling spacing is output_dt / RESAMPLE_FACTOR
+# The plan's rows against the motion resampled at the plan's own times, as a fraction of
+# (peak + DERIVATIVE_FLOOR); the platform is stepped from sample to sample, so a finer
+# resampling moves it by a second-order amount.
+SAME_MOTION_FRACTION = 1e-3
 TORQUE_TOLERANCE = 1e-6  # N m, tau against inverse dynamics of the same row
+BOUND_TOLERANCE = 1e-9  # rad or N m beyond a bound that still counts as on it
+HANDOVER_TOLERANCE = 1e-6  # qd, qdd at the start against the running plan's: x (1 + |value|)
 
 
 def lateral_speed(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -33,13 +58,17 @@ def plan_violations(
     start: np.ndarray | None = None,
     obstacles: ObstacleSet | None = None,
     start_ee_velocity: np.ndarray | None = None,
+    resample: Resample | None = None,
+    start_rates: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[str]:
     """Every MODEL.md invariant that ``plan`` breaks, as readable lines.
 
     start: (6,) the start state the plan must begin at (None: not checked); obstacles: the
     polygons the footprint must not touch (None: taken from the plan file);
     start_ee_velocity: (3,) for a plan handed over in motion, the end-effector velocity it
-    must start with (m/s) instead of starting at rest.
+    must start with (m/s) instead of starting at rest; resample: the plan's motion (see the
+    module docstring; None: integral forms at the plan's spacing); start_rates: ``(qd, qdd)``
+    (6,) each, the running plan's rates at a handover, which the plan must start with.
     """
     problems: list[str] = []
     t, q, qd, qdd, tau = plan.t, plan.q, plan.qd, plan.qdd, plan.tau
@@ -55,19 +84,7 @@ def plan_violations(
         problems.append(
             f"q[0] {q[0].round(6).tolist()} is not the start {np.round(start, 6).tolist()}"
         )
-    rests = [("end", qd[-1])]
-    if start_ee_velocity is None or not np.any(start_ee_velocity):
-        rests.insert(0, ("start", qd[0]))
-    else:
-        moving = ee_velocity(robot, q[0], qd[0])
-        if np.max(np.abs(moving - start_ee_velocity)) > 1e-6:
-            problems.append(
-                f"start end-effector velocity {moving.round(6).tolist()} is not the handover's "
-                f"{np.round(start_ee_velocity, 6).tolist()}"
-            )
-    for end, row in rests:
-        if np.max(np.abs(row)) > REST_TOLERANCE:
-            problems.append(f"qd at the {end} is not zero: {row.round(9).tolist()}")
+    problems += _start_and_end(plan, robot, start_ee_velocity, start_rates)
     ee_error = np.linalg.norm(forward_kinematics(robot, q) - plan.ee_ref, axis=-1)
     if ee_error.max() > EE_TOLERANCE:
         k = int(ee_error.argmax())
@@ -77,21 +94,11 @@ def plan_violations(
     if slip.max() > SLIP_FRACTION * peak_speed + 1e-12:
         k = int(slip.argmax())
         problems.append(f"lateral speed {slip[k]:.2e} m/s at t = {t[k]:.3f} s (platform slips)")
-    for name, value, rate in (("qd", q, qd), ("qdd", qd, qdd)):
-        numeric = np.gradient(value, t, axis=0, edge_order=2)
-        scale = np.max(np.abs(rate), axis=0) + 1e-3
-        error = np.abs(numeric - rate)[1:-1] / scale
-        if error.max() > DERIVATIVE_FRACTION:
-            k, joint = np.unravel_index(error.argmax(), error.shape)
-            problems.append(
-                f"{name}[{plan.joint_names[joint]}] disagrees with the numerical derivative by "
-                f"{error[k, joint]:.1%} of its peak at t = {t[k + 1]:.3f} s"
-            )
-    limits = robot.arm_joint_limits
-    for i, name in enumerate(plan.joint_names[3:]):
-        lo, hi = limits[i]
-        if np.any(q[:, 3 + i] < lo) or np.any(q[:, 3 + i] > hi):
-            problems.append(f"{name} leaves its bounds [{lo:.3f}, {hi:.3f}]")
+    if resample is None:
+        problems += _integral_derivatives(plan)
+    else:
+        problems += _resampled_derivatives(plan, resample)
+    problems += bound_violations(plan, robot)
     obstacles = obstacles if obstacles is not None else ObstacleSet(plan.obstacles)
     hits = obstacles.collides(q[:, :2], q[:, 2], robot.platform_length, robot.platform_width)
     if np.any(hits):
@@ -99,4 +106,126 @@ def plan_violations(
     expected = actuator_torques(robot, q, qd, qdd)
     if np.max(np.abs(expected - tau)) > TORQUE_TOLERANCE:
         problems.append("tau is not the inverse dynamics of q, qd, qdd")
+    return problems
+
+
+def bound_violations(plan: Plan, robot: RobotParams) -> list[str]:
+    """Joint bounds (eq 16) and torque bounds (eq 19), hard: one line per broken bound,
+    with the worst sample's time and the excess."""
+    problems = []
+    t = plan.t
+    for i, name in enumerate(plan.joint_names[3:]):
+        lo, hi = robot.arm_joint_limits[i]
+        value = plan.q[:, 3 + i]
+        excess = np.maximum(lo - value, value - hi)
+        k = int(np.argmax(excess))
+        if excess[k] > BOUND_TOLERANCE:
+            problems.append(
+                f"{name} leaves its bounds [{lo:.3f}, {hi:.3f}] at t = {t[k]:.3f} s: "
+                f"{value[k]:.4f} rad, {excess[k]:.4f} rad beyond"
+            )
+    limits = np.asarray(robot.torque_limits)
+    excess = np.abs(plan.tau) - limits
+    for j, name in enumerate(ACTUATOR_NAMES):
+        k = int(np.argmax(excess[:, j]))
+        if excess[k, j] > BOUND_TOLERANCE:
+            problems.append(
+                f"tau[{name}] reaches {plan.tau[k, j]:.3f} N m at t = {t[k]:.3f} s, beyond its "
+                f"bound {limits[j]:.3f} N m by {excess[k, j]:.3f} N m"
+            )
+    return problems
+
+
+def _start_and_end(
+    plan: Plan,
+    robot: RobotParams,
+    start_ee_velocity: np.ndarray | None,
+    start_rates: tuple[np.ndarray, np.ndarray] | None,
+) -> list[str]:
+    """At rest at the end; at the start at rest, or the handover's velocity and rates."""
+    problems = []
+    q, qd, qdd = plan.q, plan.qd, plan.qdd
+    rests = [("end", qd[-1])]
+    moving_ee = start_ee_velocity is not None and np.any(start_ee_velocity)
+    if start_rates is not None:
+        for name, row, expected in (("qd", qd[0], start_rates[0]), ("qdd", qdd[0], start_rates[1])):
+            expected = np.asarray(expected, float)
+            step = np.abs(row - expected)
+            j = int(np.argmax(step / (1.0 + np.abs(expected))))
+            if step[j] > HANDOVER_TOLERANCE * (1.0 + abs(expected[j])):
+                problems.append(
+                    f"{name}[{plan.joint_names[j]}] steps by {step[j]:.3g} at the handover "
+                    f"(start {row[j]:.6g}, running plan {expected[j]:.6g})"
+                )
+    elif not moving_ee:
+        rests.insert(0, ("start", qd[0]))
+    if moving_ee:
+        moving = ee_velocity(robot, q[0], qd[0])
+        if np.max(np.abs(moving - start_ee_velocity)) > 1e-6:
+            problems.append(
+                f"start end-effector velocity {moving.round(6).tolist()} is not the handover's "
+                f"{np.round(start_ee_velocity, 6).tolist()}"
+            )
+    for end, row in rests:
+        if np.max(np.abs(row)) > REST_TOLERANCE:
+            problems.append(f"qd at the {end} is not zero: {row.round(9).tolist()}")
+    return problems
+
+
+def _scale(rate: np.ndarray) -> np.ndarray:
+    return np.max(np.abs(rate), axis=0) + DERIVATIVE_FLOOR
+
+
+def _worst(
+    plan: Plan, name: str, error: np.ndarray, times: np.ndarray, against: str, limit: float
+) -> list[str]:
+    """One line for the worst (sample, joint) of a relative ``error`` (S, 6) over ``limit``."""
+    if error.size == 0 or error.max() <= limit:
+        return []
+    k, joint = np.unravel_index(error.argmax(), error.shape)
+    return [
+        f"{name}[{plan.joint_names[joint]}] disagrees with {against} by {error[k, joint]:.1%} "
+        f"of its peak at t = {times[k]:.3f} s"
+    ]
+
+
+def _resampled_derivatives(plan: Plan, resample: Resample) -> list[str]:
+    """The plan's rows are the motion's, and the motion's rates are its true derivatives."""
+    t = plan.t
+    rows = {"q": plan.q, "qd": plan.qd, "qdd": plan.qdd}
+    again = dict(zip(rows, resample(t), strict=True))
+    problems = []
+    for name, row in rows.items():
+        error = np.abs(row - again[name]) / _scale(again[name])
+        against = "the plan's motion resampled at the same times"
+        problems += _worst(plan, name, error, t, against, SAME_MOTION_FRACTION)
+    spacing = float(np.median(np.diff(t)))
+    fine = sample_times(float(t[-1]), spacing / RESAMPLE_FACTOR)
+    q, qd, qdd = resample(fine)
+    milliseconds = spacing / RESAMPLE_FACTOR * 1e3
+    for name, value, rate in (("qd", q, qd), ("qdd", qd, qdd)):
+        numeric = np.gradient(value, fine, axis=0, edge_order=2)
+        error = (np.abs(numeric - rate) / _scale(rate))[1:-1]
+        against = f"the derivative of the motion (central differences at {milliseconds:.3g} ms)"
+        problems += _worst(plan, name, error, fine[1:-1], against, DERIVATIVE_FRACTION)
+    return problems
+
+
+def _integral_derivatives(plan: Plan) -> list[str]:
+    """Rows checked by integral forms at the plan's spacing (no motion to resample)."""
+    t, q, qd, qdd = plan.t, plan.q, plan.qd, plan.qdd
+    h = np.diff(t)[:, None]
+    predicted = h / 2 * (qd[1:] + qd[:-1]) + h**2 / 12 * (qdd[:-1] - qdd[1:])
+    step_error = np.abs(np.diff(q, axis=0) - predicted) / h / _scale(qd)
+    # a sample's error: the smaller of its two steps' (a wrong row spoils both of them)
+    inner = np.minimum(step_error[:-1], step_error[1:])
+    q_error = np.vstack((step_error[:1], inner, step_error[-1:]))
+    against = "the increments of q (corrected trapezoid)"
+    problems = _worst(plan, "qd", q_error, t, against, DERIVATIVE_FRACTION)
+    span = (t[2:] - t[:-2])[:, None]
+    simpson = span / 6 * (qdd[:-2] + 4 * qdd[1:-1] + qdd[2:])
+    qd_error = np.abs(qd[2:] - qd[:-2] - simpson) / span / _scale(qdd)
+    problems += _worst(
+        plan, "qdd", qd_error, t[1:-1], "the increments of qd (Simpson)", DERIVATIVE_FRACTION
+    )
     return problems

@@ -99,3 +99,33 @@ def ee_velocity(robot: RobotParams, q: np.ndarray, qd: np.ndarray) -> np.ndarray
         ),
         axis=-1,
     )
+
+
+def ee_acceleration(
+    robot: RobotParams, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> np.ndarray:
+    """End-effector acceleration (..., 3) in ``map`` (m/s^2) from ``q, qd, qdd`` (..., 6).
+
+    The time derivative of :func:`ee_velocity` (eqs 43-45 differentiated twice).
+    """
+    l5, l6 = robot.upper_arm_length, robot.forearm_length
+    phi, phi_d, phi_dd = q[..., 2] + q[..., 3], qd[..., 2] + qd[..., 3], qdd[..., 2] + qdd[..., 3]
+    a, a_d, a_dd = q[..., 4], qd[..., 4], qdd[..., 4]
+    b, b_d, b_dd = a + q[..., 5], a_d + qd[..., 5], a_dd + qdd[..., 5]
+    rho = l5 * np.cos(a) + l6 * np.cos(b)
+    rho_d = -l5 * np.sin(a) * a_d - l6 * np.sin(b) * b_d
+    rho_dd = -l5 * (np.cos(a) * a_d**2 + np.sin(a) * a_dd) - l6 * (
+        np.cos(b) * b_d**2 + np.sin(b) * b_dd
+    )
+    c, s = np.cos(phi), np.sin(phi)
+    radial = rho_dd - rho * phi_d**2
+    tangential = 2 * rho_d * phi_d + rho * phi_dd
+    return np.stack(
+        (
+            qdd[..., 0] + c * radial - s * tangential,
+            qdd[..., 1] + s * radial + c * tangential,
+            l5 * (np.cos(a) * a_dd - np.sin(a) * a_d**2)
+            + l6 * (np.cos(b) * b_dd - np.sin(b) * b_d**2),
+        ),
+        axis=-1,
+    )

@@ -1,19 +1,25 @@
-"""Plan a scenario: optimizer over the problem, then a finely sampled, checked plan.
+"""Plan a scenario: up-front checks, optimizer over the problem, then a checked plan.
 
+Requests that no motion can satisfy are refused before any search (:mod:`feasibility`).
 The optimizer ranks individuals on the via-points (the paper's method). The best
 candidates are then sampled every ``output_dt`` and checked against every MODEL.md
-invariant; the first that passes becomes the plan, so a published plan is always valid.
+invariant (derivatives on the problem's own resampling of the motion, hard joint and torque
+bounds); the first that passes becomes the plan, so a published plan is always valid. When
+none passes, :class:`Failure` says why in the request's terms.
 """
 
 from __future__ import annotations
 
+import enum
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from mobman_ros.core.invariants import plan_violations
+from mobman_ros.core.dynamics import actuator_torques
+from mobman_ros.core.feasibility import check_request, goal_shoulder_hint
+from mobman_ros.core.invariants import Resample, bound_violations, plan_violations
 from mobman_ros.core.kinematics import manipulability
 from mobman_ros.core.optimizers import OPTIMIZERS
 from mobman_ros.core.optimizers.base import Candidate, GenerationRecord, OptimizerResult
@@ -23,18 +29,38 @@ from mobman_ros.core.scenario import Scenario
 from mobman_ros.core.trajectories import sample_times
 
 
+class FailureKind(enum.Enum):
+    """Why a request that passed the up-front checks produced no plan."""
+
+    CANCELLED = "cancelled"
+    NO_FEASIBLE_MOTION = "no feasible motion"  # every individual broke a via-point check
+    TORQUE_BOUND = "torque bound"  # the best candidates break a torque bound (hard)
+    JOINT_BOUND = "joint bound"
+    CHECKS = "checks"  # another invariant of MODEL.md
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A typed failure: its kind and, for a torque bound, the duration that would hold it."""
+
+    kind: FailureKind
+    needed_duration: float | None = None  # s of path time (join excluded), when known
+
+
 @dataclass
 class PlanResult:
     """Outcome of one planning request.
 
-    plan: the checked plan, or None when no candidate passed (``message`` says why);
-    wall_time_s: optimizer plus sampling time.
+    plan: the checked plan, or None when no candidate passed (``message`` says why, in the
+    request's terms, and ``failure`` is the typed reason); wall_time_s: optimizer plus
+    sampling time.
     """
 
     plan: Plan | None
     message: str
     optimizer: OptimizerResult
     wall_time_s: float
+    failure: Failure | None = None
 
     @property
     def feasible(self) -> bool:
@@ -87,15 +113,35 @@ def build_plan(
     )
 
 
-def publication_problems(problem: PlanningProblem, plan: Plan) -> list[str]:
+def motion_of(problem: PlanningProblem, x: np.ndarray) -> Resample:
+    """The motion of parameters ``x``: sample times -> ``q, qd, qdd`` (the problem's sampler)."""
+
+    def resample(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        motion = problem.sample(x, times)
+        return motion.q, motion.qd, motion.qdd
+
+    return resample
+
+
+def publication_problems(
+    problem: PlanningProblem,
+    plan: Plan,
+    start_rates: tuple[np.ndarray, np.ndarray] | None = None,
+) -> list[str]:
     """Why a sampled plan may not be published: every broken MODEL.md invariant, or a sample
-    that fails the problem's feasibility checks; empty when it may be published."""
+    that fails the problem's feasibility checks; empty when it may be published.
+
+    The derivatives are checked on the problem's resampling of the plan's parameters
+    (``metrics["parameters"]``); start_rates: ``(qd, qdd)`` of the running plan at a handover.
+    """
     problems = plan_violations(
         plan,
         problem.robot,
         problem.q0,
         problem.obstacles,
         np.asarray(problem.scenario.start_ee_velocity),
+        resample=motion_of(problem, np.asarray(plan.metrics["parameters"], dtype=float)),
+        start_rates=start_rates,
     )
     if not plan.metrics["feasible"] and not problems:
         problems.append("a sample fails the feasibility checks")
@@ -128,10 +174,14 @@ def plan_scenario(
     on_generation: Callable[[GenerationRecord], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     problem: PlanningProblem | None = None,
+    start_rates: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PlanResult:
-    """Optimise, sample and check; raises the core's input errors for unplannable input."""
+    """Check up front, optimise, sample and check; raises the core's input errors
+    (:mod:`mobman_ros.core.errors`) for unplannable input. start_rates: ``(qd, qdd)`` (6,)
+    each of the running plan at a handover, which the plan must start with (checked)."""
     started = time.perf_counter()
     problem = problem or PlanningProblem(scenario)
+    check_request(problem)
     run = OPTIMIZERS[optimizer]
     hooks = {"on_generation": on_generation, "should_stop": should_stop, "keep": CANDIDATES_KEPT}
     if optimizer == "genetic":
@@ -139,19 +189,94 @@ def plan_scenario(
     else:
         result = run(problem, seed=scenario.ga.seed, **hooks)
     if result.cancelled:
-        return PlanResult(None, "cancelled", result, time.perf_counter() - started)
-    reasons: list[str] = []
+        failure = Failure(FailureKind.CANCELLED)
+        return PlanResult(None, "cancelled", result, time.perf_counter() - started, failure)
+    first: tuple[Plan, list[str]] | None = None
     for candidate in checking_order(problem, result.candidates):
         plan = build_plan(problem, candidate, result.history)
-        problems = publication_problems(problem, plan)
+        problems = publication_problems(problem, plan, start_rates)
         if not problems:
             return PlanResult(plan, "ok", result, time.perf_counter() - started)
-        reasons.append("; ".join(problems))
-    if not result.candidates:
+        first = first or (plan, problems)
+    if first is None:
         message = (
             f"no feasible motion found in {result.evaluations} evaluations: every individual "
             "broke a joint bound, needed a sideways step or collided"
         )
+        failure = Failure(FailureKind.NO_FEASIBLE_MOTION)
+        hint = _goal_hint(problem)
+        if hint:
+            message += f"; {hint}"
     else:
-        message = f"no candidate passed the sampled checks (first: {reasons[0]})"
-    return PlanResult(None, message, result, time.perf_counter() - started)
+        failure, message = explain(problem, *first)
+    return PlanResult(None, message, result, time.perf_counter() - started, failure)
+
+
+def _goal_hint(problem: PlanningProblem) -> str:
+    end = float(problem.via_ee[0][-1, 2])
+    return goal_shoulder_hint(problem.robot, end, problem.branch, problem.goal_shoulder)
+
+
+# The slow-down factors tried for a plan that breaks a torque bound: 1 to 10, 1 % apart.
+SLOWDOWN_FACTORS = 1.01 ** np.arange(1, 232)
+
+
+def explain(problem: PlanningProblem, plan: Plan, problems: list[str]) -> tuple[Failure, str]:
+    """The failure of the best candidate (``plan`` and its ``problems``), in user terms.
+
+    A broken torque bound comes with the path time that would hold every torque bound for
+    the same whole-body motion slowed down uniformly by a factor s: positions unchanged,
+    rates / s, accelerations / s^2, so torques are ``G(q) + (tau - G(q)) / s^2`` exactly
+    (G: gravity alone). Timed paths name the segment of the worst sample and the end
+    effector's speed there.
+    """
+    bounds = bound_violations(plan, problem.robot)
+    torque = [b for b in bounds if b.startswith("tau[")]
+    if torque:
+        return _explain_torque(problem, plan, torque[0])
+    if bounds:
+        return Failure(FailureKind.JOINT_BOUND), (
+            f"the best motion found breaks a joint bound: {bounds[0]}"
+            + (f" ({len(bounds) - 1} more)" if len(bounds) > 1 else "")
+        )
+    hint = _goal_hint(problem)
+    return Failure(FailureKind.CHECKS), (
+        "no candidate passed the checks of MODEL.md (first: " + "; ".join(problems) + ")"
+        + (f"; {hint}" if hint else "")
+    )
+
+
+def _explain_torque(problem: PlanningProblem, plan: Plan, line: str) -> tuple[Failure, str]:
+    robot, scenario = problem.robot, problem.scenario
+    limits = np.asarray(robot.torque_limits)
+    gravity = actuator_torques(robot, plan.q, np.zeros_like(plan.qd), np.zeros_like(plan.qdd))
+    dynamic = plan.tau - gravity
+    scaled = np.abs(gravity[None] + dynamic[None] / SLOWDOWN_FACTORS[:, None, None] ** 2)
+    holds = np.all(scaled <= limits, axis=(1, 2))
+    path_time = scenario.duration - scenario.join_duration
+    excess = np.abs(plan.tau) / limits
+    k = int(np.argmax(excess.max(axis=1)))
+    where = ""
+    if scenario.times is not None:
+        stamps = np.asarray(scenario.times)
+        segment = int(np.clip(np.searchsorted(stamps, plan.t[k], side="right") - 1, 0,
+                              stamps.size - 2))
+        speed = float(np.linalg.norm(scenario.path.sample(plan.t[k : k + 1])[1][0]))
+        where = (
+            f" (in the path's segment from waypoint {segment} to {segment + 1}, stamps "
+            f"{stamps[segment]:.2f} to {stamps[segment + 1]:.2f} s, the end effector moves at "
+            f"{speed:.2f} m/s there)"
+        )
+    platform = float(np.hypot(plan.qd[k, 0], plan.qd[k, 1]))
+    if not np.any(holds):
+        return Failure(FailureKind.TORQUE_BOUND), (
+            f"the best motion found breaks a torque bound: {line}{where}; even 10 times slower "
+            "it would not hold (gravity alone is near the bound): change the path or the bounds"
+        )
+    factor = float(SLOWDOWN_FACTORS[int(np.argmax(holds))])
+    needed = path_time * factor
+    return Failure(FailureKind.TORQUE_BOUND, needed), (
+        f"give the path at least {needed:.1f} s (it has {path_time:.1f} s): the best motion "
+        f"found breaks a torque bound, {line}{where}, with the platform at {platform:.2f} m/s; "
+        f"the same motion {factor:.2f} times slower holds every torque bound"
+    )

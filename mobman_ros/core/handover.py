@@ -34,12 +34,11 @@ from mobman_ros.core.trajectories import (
 JOIN_TOLERANCE = 0.01
 # The farthest first point that is joined; beyond it the request is refused (JoinError), m.
 MAX_JOIN_DISTANCE = 1.0
-# The join's end-effector speed and acceleration stay within these (or within the start
-# speed and acceleration, in motion, when those are larger): m/s, m/s^2.
+# The join's end-effector speed and acceleration bounds (see join_duration): m/s, m/s^2.
 JOIN_SPEED = 0.5
 JOIN_ACCELERATION = 1.0
-# The join's duration is the shortest of MIN_JOIN_DURATION * JOIN_DURATION_STEP^k, k = 0..
-# JOIN_DURATION_STEPS - 1, that keeps both bounds on JOIN_SAMPLES samples of the join, s.
+# The join's duration is one of MIN_JOIN_DURATION * JOIN_DURATION_STEP^k, k = 0..
+# JOIN_DURATION_STEPS - 1 (s), the bounds checked on JOIN_SAMPLES samples of the join.
 MIN_JOIN_DURATION = 0.5
 JOIN_DURATION_STEP = 1.05
 JOIN_DURATION_STEPS = 120
@@ -56,30 +55,34 @@ def join_duration(
     start: tuple[np.ndarray, np.ndarray, np.ndarray], proper: SmoothPath
 ) -> float:
     """Seconds of the join from ``start`` (position, velocity, acceleration (3,)) onto
-    ``proper``'s start: the shortest on the documented grid whose peak end-effector speed and
-    acceleration stay within JOIN_SPEED and JOIN_ACCELERATION (or the start's, if larger).
+    ``proper``'s start, on the grid MIN_JOIN_DURATION * JOIN_DURATION_STEP^k.
 
-    Raises JoinError when no duration on the grid keeps them (not seen in practice: the grid
-    reaches about 170 s).
+    Among the durations whose peak end-effector speed stays within the speed cap
+    (JOIN_SPEED, or 1.25 x the start speed in motion when that is larger), the shortest whose
+    peak acceleration stays within JOIN_ACCELERATION; if none does (a fast start must brake
+    onto the path's start at rest), the one of least peak acceleration. Raises JoinError when
+    no duration keeps the speed cap.
     """
     end = [d[0] for d in proper.derivatives(np.array([0.0]), 4)]
-    speed_cap = max(JOIN_SPEED, float(np.linalg.norm(start[1])) * (1.0 + 1e-9))
-    accel_cap = max(JOIN_ACCELERATION, float(np.linalg.norm(start[2])) * (1.0 + 1e-9))
+    speed_cap = max(JOIN_SPEED, 1.25 * float(np.linalg.norm(start[1])))
     s = np.linspace(0.0, 1.0, JOIN_SAMPLES)
-    for k in range(JOIN_DURATION_STEPS):
-        duration = MIN_JOIN_DURATION * JOIN_DURATION_STEP**k
-        coefficients = join_coefficients(start, end, duration)
+    durations = MIN_JOIN_DURATION * JOIN_DURATION_STEP ** np.arange(JOIN_DURATION_STEPS)
+    speeds, accelerations = [], []
+    for duration in durations:
+        coefficients = join_coefficients(start, end, float(duration))
         _, vel, acc = polynomial_derivatives(coefficients.T[None], (s * duration)[:, None, None], 2)
-        if (
-            np.linalg.norm(vel, axis=-1).max() <= speed_cap
-            and np.linalg.norm(acc, axis=-1).max() <= accel_cap
-        ):
-            return float(duration)
-    longest = MIN_JOIN_DURATION * JOIN_DURATION_STEP ** (JOIN_DURATION_STEPS - 1)
-    raise JoinError(
-        f"no join of at most {longest:.0f} s keeps the end effector within "
-        f"{speed_cap:.2f} m/s and {accel_cap:.2f} m/s^2"
-    )
+        speeds.append(np.linalg.norm(vel, axis=-1).max())
+        accelerations.append(np.linalg.norm(acc, axis=-1).max())
+    speed_ok = np.array(speeds) <= speed_cap
+    if not np.any(speed_ok):
+        raise JoinError(
+            f"no join of {durations[0]:.1f} to {durations[-1]:.0f} s keeps the end effector "
+            f"within {speed_cap:.2f} m/s: start the path nearer the end effector"
+        )
+    accelerations = np.where(speed_ok, accelerations, np.inf)
+    gentle = accelerations <= JOIN_ACCELERATION
+    index = int(np.argmax(gentle)) if np.any(gentle) else int(np.argmin(accelerations))
+    return float(durations[index])
 
 
 def scenario_from_state(

@@ -35,7 +35,7 @@ from mobman_ros.core.errors import PlanningInputError, PolygonError
 from mobman_ros.core.geometry import ObstacleSet, footprint_corners, validate_polygon
 from mobman_ros.core.invariants import plan_violations
 from mobman_ros.core.optimizers.genetic import GeneticSettings, decode
-from mobman_ros.core.planner import plan_scenario
+from mobman_ros.core.planner import motion_of, plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.scenario import Scenario, StartState, scenario_from_dict
@@ -169,7 +169,27 @@ def strictly_inside_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return inside & (distance.min(axis=1) > 1e-6)
 
 
-def check_plan_independently(plan, q0: np.ndarray, scenario: Scenario) -> None:
+def check_rates_on_a_resampling(plan, problem: PlanningProblem) -> None:
+    """qd and qdd are the true derivatives of the plan's motion (MODEL.md): the plan's rows
+    are the problem's motion of the plan's parameters at the same times, and on a resampling
+    ten times finer the motion's rates agree with central differences of its positions."""
+    x = np.asarray(plan.metrics["parameters"], dtype=float)
+    again = problem.sample(x, plan.t)
+    for row, same in ((plan.q, again.q), (plan.qd, again.qd), (plan.qdd, again.qdd)):
+        scale = np.max(np.abs(same), axis=0) + 1e-3
+        assert np.max(np.abs(row - same) / scale) <= 1e-3
+    fine = np.linspace(0.0, plan.t[-1], 10 * (plan.t.size - 1) + 1)
+    motion = problem.sample(x, fine)
+    h = fine[1] - fine[0]
+    for value, rate in ((motion.q, motion.qd), (motion.qd, motion.qdd)):
+        numeric = (value[2:] - value[:-2]) / (2 * h)
+        scale = np.max(np.abs(rate), axis=0) + 1e-3
+        assert np.max(np.abs(numeric - rate[1:-1]) / scale) <= 0.05
+
+
+def check_plan_independently(
+    plan, q0: np.ndarray, scenario: Scenario, problem: PlanningProblem
+) -> None:
     """MODEL.md's invariants, each with this file's own arithmetic."""
     t, q, qd, qdd, tau = plan.t, plan.q, plan.qd, plan.qdd, plan.tau
     for array in (t, q, qd, qdd, tau, plan.ee_ref):
@@ -184,13 +204,7 @@ def check_plan_independently(plan, q0: np.ndarray, scenario: Scenario) -> None:
     assert np.max(np.abs(lateral)) <= 1e-3 * np.max(np.hypot(qd[:, 0], qd[:, 1])) + 1e-12
     for joint, (lo, hi) in zip((3, 4, 5), ROBOT.arm_joint_limits, strict=True):
         assert lo <= q[:, joint].min() and q[:, joint].max() <= hi
-    h0, h1 = np.diff(t)[:-1, None], np.diff(t)[1:, None]  # the last step may be shorter
-    for value, rate in ((q, qd), (qd, qdd)):  # second-order central differences, interior
-        numeric = (h0**2 * value[2:] - h1**2 * value[:-2] + (h1**2 - h0**2) * value[1:-1]) / (
-            h0 * h1 * (h0 + h1)
-        )
-        scale = np.max(np.abs(rate), axis=0) + 1e-3
-        assert np.max(np.abs(numeric - rate[1:-1]) / scale) <= 0.05
+    check_rates_on_a_resampling(plan, problem)
     half_length, half_width = ROBOT.platform_length / 2, ROBOT.platform_width / 2
     for poly in scenario.obstacles:
         for k in range(t.size):
@@ -549,8 +563,10 @@ def test_every_feasible_plan_satisfies_every_invariant(scenario):
         return
     event("feasible")
     plan = result.plan
-    assert plan_violations(plan, ROBOT, problem.q0, ObstacleSet(scenario.obstacles)) == []
-    check_plan_independently(plan, problem.q0, scenario)
+    motion = motion_of(problem, np.asarray(plan.metrics["parameters"]))
+    obstacles = ObstacleSet(scenario.obstacles)
+    assert plan_violations(plan, ROBOT, problem.q0, obstacles, resample=motion) == []
+    check_plan_independently(plan, problem.q0, scenario, problem)
 
 
 LINE = np.array(PAPER_LINE)
@@ -597,8 +613,9 @@ def test_hostile_scenarios_plan_or_are_refused_with_a_documented_error(
     if not result.feasible:
         assert result.message
         return
-    assert plan_violations(result.plan, ROBOT, problem.q0, problem.obstacles) == []
-    check_plan_independently(result.plan, problem.q0, scenario)
+    motion = motion_of(problem, np.asarray(result.plan.metrics["parameters"]))
+    assert plan_violations(result.plan, ROBOT, problem.q0, problem.obstacles, resample=motion) == []
+    check_plan_independently(result.plan, problem.q0, scenario, problem)
 
 
 @pytest.mark.parametrize(
@@ -617,10 +634,10 @@ def test_the_independent_checks_catch_a_corrupted_plan(corrupt):
     )
     problem = PlanningProblem(scenario)
     plan = plan_scenario(scenario, problem=problem).plan
-    check_plan_independently(plan, problem.q0, scenario)  # the good plan passes
+    check_plan_independently(plan, problem.q0, scenario, problem)  # the good plan passes
     corrupt(plan)
     with pytest.raises(AssertionError):
-        check_plan_independently(plan, problem.q0, scenario)
+        check_plan_independently(plan, problem.q0, scenario, problem)
 
 
 def test_the_independent_footprint_check_catches_an_obstacle_on_the_path():
@@ -632,7 +649,9 @@ def test_the_independent_footprint_check_catches_an_obstacle_on_the_path():
     middle = plan.q[len(plan.t) // 2, :2]
     square = middle + 0.1 * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
     with pytest.raises(AssertionError):
-        check_plan_independently(plan, problem.q0, scenario.with_changes(obstacles=(square,)))
+        check_plan_independently(
+            plan, problem.q0, scenario.with_changes(obstacles=(square,)), problem
+        )
 
 
 @pytest.mark.parametrize("timed", [False, True])

@@ -407,3 +407,46 @@ def test_non_finite_metrics_are_written_as_null(saved, tmp_path):
     path = tmp_path / "odd.json"
     odd.save(path)
     assert json.loads(path.read_text())["metrics"]["cost"] is None
+
+
+# ------------------------------------------------------------------ issue 9 invariants
+
+
+def test_rates_are_checked_on_the_problems_resampling(reference):
+    from mobman_ros.core.planner import motion_of
+
+    plan = reference.plan
+    motion = motion_of(reference.problem, np.asarray(plan.metrics["parameters"]))
+    assert violations(reference, plan, resample=motion) == []
+    corrupt = corrupted(plan)
+    corrupt.qd[50, 3] += 0.1 * np.abs(corrupt.qd[:, 3]).max()
+    recompute_tau(corrupt, reference.problem.robot)
+    problems = violations(reference, corrupt, resample=motion)
+    assert any(re.search(r"qd\[theta4\] disagrees .* at t = 2\.500 s", p) for p in problems)
+
+    def wrong_rates(times):  # a motion whose qdd is not the derivative of its qd
+        q, qd, qdd = motion(times)
+        return q, qd, qdd * 1.1
+
+    problems = violations(reference, plan, resample=wrong_rates)
+    assert any(re.search(r"qdd\[.*\] disagrees with the derivative of the motion", p)
+               for p in problems)  # fmt: skip
+
+
+def test_torque_bounds_are_hard(reference):
+    tau = reference.plan.tau
+    peak = float(np.abs(tau[:, 0]).max())
+    limits = list(reference.problem.robot.torque_limits)
+    limits[0] = peak - 1.0
+    tight = dataclasses.replace(reference.problem.robot, torque_limits=tuple(limits))
+    problems = violations(reference, reference.plan, robot=tight)
+    assert_only(problems, r"tau\[right_wheel\] reaches .* beyond its bound .* by 1\.000 N m")
+
+
+def test_handover_continuity_of_q_qd_and_qdd(reference):
+    plan = reference.plan
+    rates = (plan.qd[0].copy(), plan.qdd[0].copy())
+    assert violations(reference, plan, start_rates=rates) == []
+    stepped = (rates[0], rates[1] + np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0]))
+    assert_only(violations(reference, plan, start_rates=stepped),
+                r"qdd\[theta5\] steps by 0\.5 at the handover")  # fmt: skip

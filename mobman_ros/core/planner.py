@@ -217,8 +217,22 @@ def _goal_hint(problem: PlanningProblem) -> str:
     return goal_shoulder_hint(problem.robot, end, problem.branch, problem.goal_shoulder)
 
 
-# The slow-down factors tried for a plan that breaks a torque bound: 1 to 10, 1 % apart.
-SLOWDOWN_FACTORS = 1.01 ** np.arange(1, 232)
+def slowdown_for_torques(
+    gravity: np.ndarray, tau: np.ndarray, limits: np.ndarray
+) -> float | None:
+    """The least factor s >= 1 by which slowing a motion uniformly holds every torque bound.
+
+    gravity, tau: (S, 5) torques of the motion with zero rates and as planned; limits: (5,).
+    Slowed by s the torques are exactly ``G + (tau - G) / s^2``; None when gravity alone
+    breaks a bound somewhere (no slow-down helps).
+    """
+    dynamic = tau - gravity
+    if np.any(np.abs(gravity) > limits):
+        return None
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(dynamic > 0, limits - gravity, limits + gravity)
+        u = np.where(np.abs(dynamic) > 0, room / np.abs(dynamic), np.inf)  # u = 1 / s^2
+    return max(1.0, float(1.0 / np.sqrt(np.min(u))))
 
 
 def explain(problem: PlanningProblem, plan: Plan, problems: list[str]) -> tuple[Failure, str]:
@@ -250,9 +264,7 @@ def _explain_torque(problem: PlanningProblem, plan: Plan, line: str) -> tuple[Fa
     robot, scenario = problem.robot, problem.scenario
     limits = np.asarray(robot.torque_limits)
     gravity = actuator_torques(robot, plan.q, np.zeros_like(plan.qd), np.zeros_like(plan.qdd))
-    dynamic = plan.tau - gravity
-    scaled = np.abs(gravity[None] + dynamic[None] / SLOWDOWN_FACTORS[:, None, None] ** 2)
-    holds = np.all(scaled <= limits, axis=(1, 2))
+    factor = slowdown_for_torques(gravity, plan.tau, limits)
     path_time = scenario.duration - scenario.join_duration
     excess = np.abs(plan.tau) / limits
     k = int(np.argmax(excess.max(axis=1)))
@@ -268,12 +280,12 @@ def _explain_torque(problem: PlanningProblem, plan: Plan, line: str) -> tuple[Fa
             f"{speed:.2f} m/s there)"
         )
     platform = float(np.hypot(plan.qd[k, 0], plan.qd[k, 1]))
-    if not np.any(holds):
+    if factor is None:
         return Failure(FailureKind.TORQUE_BOUND), (
-            f"the best motion found breaks a torque bound: {line}{where}; even 10 times slower "
-            "it would not hold (gravity alone is near the bound): change the path or the bounds"
+            f"the best motion found breaks a torque bound: {line}{where}; at no speed would it "
+            "hold (holding the arm against gravity alone breaks a bound): change the path or "
+            "the bounds"
         )
-    factor = float(SLOWDOWN_FACTORS[int(np.argmax(holds))])
     needed = path_time * factor
     return Failure(FailureKind.TORQUE_BOUND, needed), (
         f"give the path at least {needed:.1f} s (it has {path_time:.1f} s): the best motion "

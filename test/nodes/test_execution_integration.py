@@ -89,7 +89,8 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     values, parts = plan_now(graph, PAPER_LINE)
     assert values["start"] == "robot state"
     assert len({cv.time_ns(m.header.stamp) for m in parts.values()}) == 1
-    expected = plan_scenario(load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")).plan
+    paper = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    expected = plan_scenario(paper.with_changes(method="general")).plan  # the node's method
     t, q, qd, _ = motion(parts)
     # the robot's reported state is the paper start up to float rounding in the messages
     np.testing.assert_allclose(t, expected.t, atol=1e-9)

@@ -253,7 +253,8 @@ def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
     stamps = {cv.time_ns(m.header.stamp) for m in parts.values()}
     assert len(stamps) == 1  # all four parts share the plan's stamp
 
-    expected = plan_scenario(scenario.with_changes(obstacles=(polygon,))).plan
+    # the node plans with the general method (the scenario file is the paper's)
+    expected = plan_scenario(scenario.with_changes(obstacles=(polygon,), method="general")).plan
     arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
     wheels = cv.joint_trajectory_arrays(parts["wheel_trajectory"], WHEEL_JOINT_NAMES)
     base = cv.base_trajectory_arrays(parts["base_trajectory"])
@@ -269,7 +270,8 @@ def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
     obstacle = ObstacleSet([polygon])
     hits = obstacle.collides(q[:, :2], q[:, 2], robot.platform_length, robot.platform_width)
     assert not hits.any()
-    free = plan_scenario(load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")).plan
+    free_scenario = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    free = plan_scenario(free_scenario.with_changes(method="general")).plan
     assert obstacle.collides(
         free.q[:, :2], free.q[:, 2], robot.platform_length, robot.platform_width
     ).any()  # without the obstacle the plan would drive through it

@@ -10,7 +10,11 @@ motion itself (``resample``: times -> q, qd, qdd, e.g. the planning problem's sa
 plan's rows must be the motion's at the plan's times, and the motion's rates must agree with
 central differences of its positions on a resampling at ``output_dt / RESAMPLE_FACTOR``
 (where a difference can tell: its error is second order in that spacing even at a spline
-knot). Without the motion (a plan read from a file), the rows are checked by integral
+knot), and the samples must resolve the motion: their quintic interpolation (eqs 29-39 per
+interval, what a follower such as the fake robot executes) stays within RESOLUTION_FRACTION
+of the peak of the motion on that resampling (our addition to MODEL.md: a motion that
+wiggles between samples is exact but cannot be executed from them). Without the motion (a
+plan read from a file), the rows are checked by integral
 forms at the plan's own spacing: the increments of ``q`` against the Hermite-corrected
 trapezoid of ``qd`` and ``qdd``, and those of ``qd`` against Simpson's rule over ``qdd``.
 """
@@ -26,7 +30,7 @@ from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.kinematics import ee_velocity, forward_kinematics
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.robot import ACTUATOR_NAMES, RobotParams
-from mobman_ros.core.trajectories import sample_times
+from mobman_ros.core.trajectories import interpolate_quintic, sample_times
 
 # The motion of a plan: sample times (S,) -> q, qd, qdd, each (S, 6).
 Resample = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -42,6 +46,8 @@ RESAMPLE_FACTOR = 10  # the resampling spacing is output_dt / RESAMPLE_FACTOR
 # (peak + DERIVATIVE_FLOOR); the platform is stepped from sample to sample, so a finer
 # resampling moves it by a second-order amount.
 SAME_MOTION_FRACTION = 1e-3
+# The plan's quintic interpolation against the motion between samples: x (peak + floor).
+RESOLUTION_FRACTION = 0.05
 TORQUE_TOLERANCE = 1e-6  # N m, tau against inverse dynamics of the same row
 BOUND_TOLERANCE = 1e-9  # rad or N m beyond a bound that still counts as on it
 HANDOVER_TOLERANCE = 1e-6  # qd, qdd at the start against the running plan's: x (1 + |value|)
@@ -208,6 +214,11 @@ def _resampled_derivatives(plan: Plan, resample: Resample) -> list[str]:
         error = (np.abs(numeric - rate) / _scale(rate))[1:-1]
         against = f"the derivative of the motion (central differences at {milliseconds:.3g} ms)"
         problems += _worst(plan, name, error, fine[1:-1], against, DERIVATIVE_FRACTION)
+    between = interpolate_quintic(t, plan.q, plan.qd, plan.qdd, fine)
+    for name, value, motion in zip(("q", "qd", "qdd"), between, (q, qd, qdd), strict=True):
+        error = np.abs(value - motion) / _scale(motion)
+        against = "the motion between samples (the samples do not resolve it)"
+        problems += _worst(plan, name, error, fine, against, RESOLUTION_FRACTION)
     return problems
 
 

@@ -79,7 +79,8 @@ def test_slowdown_for_torques_is_exact_for_the_slowed_motion(general):
     plan = plan_scenario(general).plan
     zero = np.zeros_like(plan.qd)
     gravity = actuator_torques(ROBOT, plan.q, zero, zero)
-    limits = np.asarray(ROBOT.torque_limits) * 0.5  # tighter than the plan's torques
+    # bounds tighter than the plan's torques, but above what gravity alone needs
+    limits = np.maximum(np.abs(plan.tau).max(0) * 0.8, np.abs(gravity).max(0) * 1.05 + 0.1)
     factor = slowdown_for_torques(gravity, plan.tau, limits)
     assert factor is not None and factor > 1.0
     slowed = actuator_torques(ROBOT, plan.q, plan.qd / factor, plan.qdd / factor**2)

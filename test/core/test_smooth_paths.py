@@ -252,15 +252,28 @@ def test_no_knot_trips_a_check(general, name, seed):
 
 
 def test_every_refusal_is_a_documented_error(general, rest):
-    # end point above the arm's reach, a join too far, an obstacle over the path
+    # each up-front refusal is a PlanningInputError subclass named in the planner's doc
+    from pathlib import Path
+
     here = forward_kinematics(general.robot, rest)
-    cases = [
-        lambda: PlanningProblem(general.with_changes(waypoints=np.array([here, [0, 0, 3.5]]))),
-        lambda: scenario_from_state(general, rest, np.array([here + [3, 0, 0], [0, 0, 1.0]])),
-    ]
-    for case in cases:
-        with pytest.raises(PlanningInputError):
+    square = np.array([[-4.5, 0.5], [0.5, 0.5], [0.5, 4.5], [-4.5, 4.5]])
+    cases = {
+        "UnreachableError": lambda: PlanningProblem(
+            general.with_changes(waypoints=np.array([here, [0, 0, 3.5]]))
+        ),
+        "JoinError": lambda: scenario_from_state(
+            general, rest, np.array([here + [3, 0, 0], [0, 0, 1.0]])
+        ),
+        "BlockedError": lambda: plan_scenario(general.with_changes(obstacles=(square,))),
+    }
+    doc = Path("msg_docs/planner_node.md").read_text()
+    for name, case in cases.items():
+        with pytest.raises(PlanningInputError) as caught:
             case()
+        assert type(caught.value).__name__ == name
+        assert name in doc, name
+    for name in ("GoalUnreachableError", "CollisionError"):
+        assert name in doc
 
 
 def test_smooth_path_holds_a_single_point():

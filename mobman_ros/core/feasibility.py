@@ -31,7 +31,7 @@ from mobman_ros.core.trajectories import sample_times
 if TYPE_CHECKING:
     from mobman_ros.core.problem import PlanningProblem
 
-SHOULDER_STEP = 1e-4  # rad between sampled shoulder angles
+SHOULDER_STEP = 1e-3  # rad between sampled shoulder angles
 
 
 def lipschitz(robot: RobotParams) -> float:

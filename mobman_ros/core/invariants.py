@@ -66,6 +66,7 @@ def plan_violations(
     start_ee_velocity: np.ndarray | None = None,
     resample: Resample | None = None,
     start_rates: tuple[np.ndarray, np.ndarray] | None = None,
+    stop_early: bool = False,
 ) -> list[str]:
     """Every MODEL.md invariant that ``plan`` breaks, as readable lines.
 
@@ -74,7 +75,9 @@ def plan_violations(
     start_ee_velocity: (3,) for a plan handed over in motion, the end-effector velocity it
     must start with (m/s) instead of starting at rest; resample: the plan's motion (see the
     module docstring; None: integral forms at the plan's spacing); start_rates: ``(qd, qdd)``
-    (6,) each, the running plan's rates at a handover, which the plan must start with.
+    (6,) each, the running plan's rates at a handover, which the plan must start with;
+    stop_early: skip the resampled derivative checks (the costly ones) when another invariant
+    is already broken (a publication gate needs one reason, not all).
     """
     problems: list[str] = []
     t, q, qd, qdd, tau = plan.t, plan.q, plan.qd, plan.qdd, plan.tau
@@ -100,10 +103,6 @@ def plan_violations(
     if slip.max() > SLIP_FRACTION * peak_speed + 1e-12:
         k = int(slip.argmax())
         problems.append(f"lateral speed {slip[k]:.2e} m/s at t = {t[k]:.3f} s (platform slips)")
-    if resample is None:
-        problems += _integral_derivatives(plan)
-    else:
-        problems += _resampled_derivatives(plan, resample)
     problems += bound_violations(plan, robot)
     obstacles = obstacles if obstacles is not None else ObstacleSet(plan.obstacles)
     hits = obstacles.collides(q[:, :2], q[:, 2], robot.platform_length, robot.platform_width)
@@ -112,6 +111,10 @@ def plan_violations(
     expected = actuator_torques(robot, q, qd, qdd)
     if np.max(np.abs(expected - tau)) > TORQUE_TOLERANCE:
         problems.append("tau is not the inverse dynamics of q, qd, qdd")
+    if resample is None:
+        problems += _integral_derivatives(plan)
+    elif not (stop_early and problems):
+        problems += _resampled_derivatives(plan, resample)
     return problems
 
 

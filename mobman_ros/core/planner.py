@@ -142,6 +142,7 @@ def publication_problems(
         np.asarray(problem.scenario.start_ee_velocity),
         resample=motion_of(problem, np.asarray(plan.metrics["parameters"], dtype=float)),
         start_rates=start_rates,
+        stop_early=True,
     )
     if not plan.metrics["feasible"] and not problems:
         problems.append("a sample fails the feasibility checks")

@@ -283,3 +283,34 @@ def test_smooth_path_holds_a_single_point():
     np.testing.assert_allclose(out[0], np.broadcast_to(point, (5, 3)))
     for derivative in out[1:]:
         np.testing.assert_array_equal(derivative, 0.0)
+
+
+@pytest.fixture(scope="module")
+def running(general):
+    return plan_scenario(general).plan
+
+
+@pytest.mark.parametrize("elapsed", [1.0, 3.0])
+@pytest.mark.parametrize("joined", [False, True], ids=["first-point-here", "joined"])
+def test_a_handover_continues_q_and_qd(general, running, elapsed, joined):
+    q, qd, qdd = state_at(running, elapsed)
+    here = forward_kinematics(general.robot, q)
+    path = np.array([here + [0.0, 0.2, 0.0], [-1.8, 1.6, 1.7]]) if joined else np.array(
+        [[-1.5, 1.8, 1.6]]
+    )
+    scenario = scenario_from_state(general, q, path, qd=qd, qdd=qdd)
+    assert (scenario.join_duration > 0.0) == joined
+    result = plan_scenario(scenario)
+    assert result.feasible, result.message
+    np.testing.assert_allclose(result.plan.q[0], q, atol=1e-9)
+    np.testing.assert_allclose(result.plan.qd[0], qd, atol=1e-9)
+
+
+@pytest.mark.xfail(reason="the encoded heading and shoulder quintics start with their genes' "
+                          "accelerations, not the running plan's (issue 9 item 4, branch search)",
+                   strict=False)  # fmt: skip
+def test_a_handover_continues_qdd(general, running):
+    q, qd, qdd = state_at(running, 2.0)
+    scenario = scenario_from_state(general, q, np.array([[-1.5, 1.8, 1.6]]), qd=qd, qdd=qdd)
+    result = plan_scenario(scenario, start_rates=(qd, qdd))
+    assert result.feasible, result.message

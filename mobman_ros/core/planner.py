@@ -158,7 +158,7 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
     """The best candidate first, then the others with no eq-41 regeneration, then the rest.
 
     Regenerated via-points make the encoded joints wiggle at the via-point spacing, which
-    the sampled checks (derivatives at ``output_dt``) nearly always reject, so candidates
+    the resolution check (the samples must resolve the motion) mostly rejects, so candidates
     without regeneration are tried before costlier checks are spent on them.
     """
     if len(candidates) <= 1:

@@ -247,17 +247,19 @@ def explain(problem: PlanningProblem, plan: Plan, problems: list[str]) -> tuple[
     """
     bounds = bound_violations(plan, problem.robot)
     torque = [b for b in bounds if b.startswith("tau[")]
+    # a goal shoulder that cannot reach the path's end is the likelier cause: said first
+    hint = _goal_hint(problem)
+    hint = f"{hint}; " if hint else ""
     if torque:
-        return _explain_torque(problem, plan, torque[0])
+        failure, message = _explain_torque(problem, plan, torque[0])
+        return failure, hint + message
     if bounds:
         return Failure(FailureKind.JOINT_BOUND), (
-            f"the best motion found breaks a joint bound: {bounds[0]}"
+            f"{hint}the best motion found breaks a joint bound: {bounds[0]}"
             + (f" ({len(bounds) - 1} more)" if len(bounds) > 1 else "")
         )
-    hint = _goal_hint(problem)
     return Failure(FailureKind.CHECKS), (
-        "no candidate passed the checks of MODEL.md (first: " + "; ".join(problems) + ")"
-        + (f"; {hint}" if hint else "")
+        f"{hint}no candidate passed the checks of MODEL.md (first: " + "; ".join(problems) + ")"
     )
 
 

@@ -98,6 +98,16 @@ def test_a_path_too_fast_for_the_wheels_says_how_long_to_give_it(general):
     assert not result.feasible
     assert result.failure.kind in (FailureKind.TORQUE_BOUND, FailureKind.NO_FEASIBLE_MOTION)
     if result.failure.kind is FailureKind.TORQUE_BOUND:
-        assert result.message.startswith("give the path at least")
+        assert "give the path at least" in result.message
         assert result.failure.needed_duration > 1.2
         assert "tau[" in result.message and "N m" in result.message
+
+
+def test_a_goal_shoulder_that_cannot_reach_the_end_is_named_first(general):
+    scenario = general.with_changes(
+        waypoints=np.array([[2.0, 0.0, 1.0], [-0.5, 1.0, 0.6]]), goal_shoulder=0.9
+    )
+    result = plan_scenario(scenario)
+    assert not result.feasible
+    assert result.message.startswith("the goal shoulder 0.900 rad cannot reach the path's end")
+    assert "set goal.shoulder there" in result.message

@@ -6,10 +6,11 @@ running plan will have then: its positions, velocities and accelerations (``q, q
 so positions, velocities and torques are continuous across the switch.
 
 Where the path's first point is away from the end effector, the general method *joins* it:
-the plan first runs a smooth degree-7 blend (:func:`~mobman_ros.core.trajectories.
-join_coefficients`) from where the end effector is, with its velocity and acceleration, onto
-the path's start, matching the path there up to the fourth derivative; then it runs the path
-as requested (from rest at its first point). The join takes :func:`join_duration` seconds,
+the plan first runs a smooth blend, the quintic of eqs 29-39 in each coordinate
+(:func:`~mobman_ros.core.trajectories.join_coefficients`), from where the end effector is,
+with its velocity and acceleration, onto the path's first point, where the path starts as
+requested (from rest, its stamps shifted); position, velocity and acceleration are
+continuous at both ends of the join. The join takes :func:`join_duration` seconds,
 added to the path's time. The paper's method keeps its old join: the current end-effector
 position is prefixed to the path, and its cubic spline turns a corner there.
 """
@@ -23,6 +24,7 @@ from mobman_ros.core.kinematics import ee_acceleration, ee_velocity, forward_kin
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.scenario import Scenario, StartState
 from mobman_ros.core.trajectories import (
+    JOIN_MATCHED_ORDER,
     SmoothPath,
     interpolate_quintic,
     join_coefficients,
@@ -57,32 +59,30 @@ def join_duration(
     """Seconds of the join from ``start`` (position, velocity, acceleration (3,)) onto
     ``proper``'s start, on the grid MIN_JOIN_DURATION * JOIN_DURATION_STEP^k.
 
-    Among the durations whose peak end-effector speed stays within the speed cap
-    (JOIN_SPEED, or 1.25 x the start speed in motion when that is larger), the shortest whose
-    peak acceleration stays within JOIN_ACCELERATION; if none does (a fast start must brake
-    onto the path's start at rest), the one of least peak acceleration. Raises JoinError when
-    no duration keeps the speed cap.
+    The shortest whose peak end-effector speed stays within the speed cap (JOIN_SPEED, or
+    1.25 x the start speed in motion when that is larger) and whose peak acceleration stays
+    within JOIN_ACCELERATION; if none keeps both (a fast start must brake onto the path's
+    first point), the one of least peak acceleration among those within the speed cap, else
+    the one of least peak speed. Whether the whole-body motion is feasible is the planner's
+    to find: this never refuses.
     """
-    end = [d[0] for d in proper.derivatives(np.array([0.0]), 4)]
+    end = [d[0] for d in proper.derivatives(np.array([0.0]), JOIN_MATCHED_ORDER)]
     speed_cap = max(JOIN_SPEED, 1.25 * float(np.linalg.norm(start[1])))
     s = np.linspace(0.0, 1.0, JOIN_SAMPLES)
     durations = MIN_JOIN_DURATION * JOIN_DURATION_STEP ** np.arange(JOIN_DURATION_STEPS)
-    speeds, accelerations = [], []
-    for duration in durations:
+    speeds, accelerations = np.empty(durations.size), np.empty(durations.size)
+    for k, duration in enumerate(durations):
         coefficients = join_coefficients(start, end, float(duration))
         _, vel, acc = polynomial_derivatives(coefficients.T[None], (s * duration)[:, None, None], 2)
-        speeds.append(np.linalg.norm(vel, axis=-1).max())
-        accelerations.append(np.linalg.norm(acc, axis=-1).max())
-    speed_ok = np.array(speeds) <= speed_cap
+        speeds[k] = np.linalg.norm(vel, axis=-1).max()
+        accelerations[k] = np.linalg.norm(acc, axis=-1).max()
+    speed_ok = speeds <= speed_cap
     if not np.any(speed_ok):
-        raise JoinError(
-            f"no join of {durations[0]:.1f} to {durations[-1]:.0f} s keeps the end effector "
-            f"within {speed_cap:.2f} m/s: start the path nearer the end effector"
-        )
-    accelerations = np.where(speed_ok, accelerations, np.inf)
-    gentle = accelerations <= JOIN_ACCELERATION
-    index = int(np.argmax(gentle)) if np.any(gentle) else int(np.argmin(accelerations))
-    return float(durations[index])
+        return float(durations[int(np.argmin(speeds))])
+    gentle = speed_ok & (accelerations <= JOIN_ACCELERATION)
+    if np.any(gentle):
+        return float(durations[int(np.argmax(gentle))])
+    return float(durations[int(np.argmin(np.where(speed_ok, accelerations, np.inf)))])
 
 
 def scenario_from_state(

@@ -1,7 +1,7 @@
 """Time laws: the quintic of eqs 29-39, splines for paths and corrections, the join.
 
 The paper's method times its path by cubic splines (section 5); the general method by C4
-quintic splines and a septic rest-to-rest law, with a degree-7 join from where the end
+quintic splines and a septic rest-to-rest law, with a quintic join from where the end
 effector is onto a path that starts elsewhere (README, "Model decisions"). Functions return
 ``(position, velocity, acceleration)`` triples (or lists of derivatives) and broadcast over
 leading axes. Times in seconds.
@@ -341,24 +341,32 @@ class QuinticSpline:
         return [out[0]] + [np.where(outside, 0.0, d) for d in out[1:]]
 
 
+# The join matches the path proper's position, velocity and acceleration where it meets it
+# (higher orders would make long joins swing: the end jerk's term grows as duration^3).
+JOIN_MATCHED_ORDER = 2
+
+
 def join_coefficients(
     start: tuple[np.ndarray, np.ndarray, np.ndarray],
     end: list[np.ndarray],
     duration: float,
 ) -> np.ndarray:
-    """The join: the degree-7 polynomial (8, D) from a state to a path's start, lowest first.
+    """The join: the polynomial (3 + len(end), D) from a state to a path's start, lowest first.
 
     start: position, velocity, acceleration (D,) at local time 0 (the end effector now);
-    end: position and its first four derivatives (D,) at ``duration`` (the path's start), so
-    the joined path is C4 where the join meets it and continuous in acceleration at 0.
+    end: position and its first ``len(end) - 1`` derivatives (D,) at ``duration`` (the
+    path's start). With position, velocity and acceleration at both ends it is the quintic
+    of eqs 29-39 in each coordinate: the joined path is continuous in acceleration at both
+    ends of the join.
     """
-    lhs = np.zeros((8, 8))
-    rhs = np.zeros((8, np.asarray(start[0]).size))
+    size = 3 + len(end)
+    lhs = np.zeros((size, size))
+    rhs = np.zeros((size, np.asarray(start[0]).size))
     for order in range(3):  # derivatives 0..2 at t = 0
         lhs[order, order] = math.factorial(order)
         rhs[order] = start[order]
-    for order in range(5):  # derivatives 0..4 at t = duration
-        for k in range(order, 8):
+    for order in range(len(end)):  # derivatives 0..len(end)-1 at t = duration
+        for k in range(order, size):
             lhs[3 + order, k] = math.perm(k, order) * duration ** (k - order)
         rhs[3 + order] = end[order]
     return np.linalg.solve(lhs, rhs)
@@ -441,9 +449,10 @@ class EndEffectorPath:
     zero velocity and acceleration, and in motion it starts with the start velocity and
     acceleration. join_duration > 0 (s): waypoints[0] is where the end effector is and the
     path proper (waypoints[1:], from rest, its stamps shifted to start at join_duration)
-    begins join_duration after the start; the join is the degree-7 polynomial
-    (:func:`join_coefficients`) from the start state onto the path proper's start, matching
-    it up to the fourth derivative, so the whole path is C4 after t = 0.
+    begins join_duration after the start; the join is the quintic (:func:`join_coefficients`)
+    from the start state onto the path proper's start, matching its position, velocity and
+    acceleration (JOIN_MATCHED_ORDER): the joined path is C2 at the join's end and C4
+    everywhere else after t = 0.
     """
 
     waypoints: np.ndarray
@@ -489,7 +498,7 @@ class EndEffectorPath:
         return self._smooth(points, self.duration - self.join_duration, times, moving=False)
 
     def join_polynomial(self) -> np.ndarray:
-        """Coefficients (8, 3) of the join in local time from 0 to ``join_duration``."""
+        """Coefficients (6, 3) of the join in local time from 0 to ``join_duration``."""
         cached = self.__dict__.get("_join")
         if cached is None:
             start = (
@@ -497,8 +506,8 @@ class EndEffectorPath:
                 _vector(self.start_velocity),
                 _vector(self.start_acceleration),
             )
-            end = [d[0] for d in self.proper().derivatives(np.array([0.0]), 4)]
-            cached = join_coefficients(start, end, self.join_duration)
+            proper = self.proper().derivatives(np.array([0.0]), JOIN_MATCHED_ORDER)
+            cached = join_coefficients(start, [d[0] for d in proper], self.join_duration)
             object.__setattr__(self, "_join", cached)
         return cached
 
@@ -537,7 +546,7 @@ class EndEffectorPath:
 def _join_values(
     coefficients: np.ndarray, t: np.ndarray, join: float, count: int
 ) -> list[np.ndarray]:
-    """The join polynomial (8, 3) and its derivatives at ``min(t, join)``, (S, 3) each."""
+    """The join polynomial (K, 3) and its derivatives at ``min(t, join)``, (S, 3) each."""
     local = np.clip(t, 0.0, join)[:, None]
     return polynomial_derivatives(coefficients.T[None, :, :], local, count)
 

@@ -2,7 +2,7 @@
 
 Properties over random timed and untimed paths (hypothesis): value and the first four
 derivatives equal on both sides of every knot; the join continuous in position, velocity and
-acceleration at its start and C4 where it meets the path. Then plans: the paths of issue 9
+acceleration at both its ends. Then plans: the paths of issue 9
 that used to fail on knots and corners plan, and every refusal is a documented error.
 """
 
@@ -108,7 +108,7 @@ def test_path_from_rest_is_c4_at_its_knots_and_rests_with_zero_acceleration(
     join=st.floats(0.3, 3.0),
     timed=st.booleans(),
 )
-def test_join_is_continuous_at_its_start_and_c4_onto_the_path(points, state, join, timed):
+def test_join_is_continuous_in_acceleration_at_both_ends(points, state, join, timed):
     here, velocity, acceleration = state[0] + np.array([5.0, 0.0, 0.0]), state[1], state[2]
     proper_duration = 4.0
     chord = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
@@ -126,13 +126,16 @@ def test_join_is_continuous_at_its_start_and_c4_onto_the_path(points, state, joi
     np.testing.assert_allclose(start[1][0], velocity, atol=1e-9)
     np.testing.assert_allclose(start[2][0], acceleration, atol=1e-9)
     # the join's own polynomial at its end (the left limit) and the path at join (the right)
-    left = polynomial_derivatives(path.join_polynomial().T, np.array([join]), 4)
-    right = path.derivatives(np.array([join]), 4)
-    proper = path.proper().derivatives(np.array([0.0]), 4)
-    for order in range(5):
+    left = polynomial_derivatives(path.join_polynomial().T, np.array([join]), 2)
+    right = path.derivatives(np.array([join]), 2)
+    proper = path.proper().derivatives(np.array([0.0]), 2)
+    for order in range(3):
         scale = 1.0 + np.abs(proper[order]).max()
         np.testing.assert_allclose(right[order], proper[order], atol=1e-9 * scale)
         np.testing.assert_allclose(left[order], right[order][0], atol=1e-7 * scale, err_msg=order)
+    # the path proper starts at its first waypoint from rest
+    np.testing.assert_allclose(proper[0][0], points[0], atol=1e-9)
+    np.testing.assert_allclose(np.vstack((proper[1], proper[2])), 0.0, atol=1e-9)
 
 
 def test_septic_law_rests_with_zero_acceleration_and_jerk():

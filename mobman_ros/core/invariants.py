@@ -11,8 +11,8 @@ plan's rows must be the motion's at the plan's times, and the motion's rates mus
 central differences of its positions on a resampling at ``output_dt / RESAMPLE_FACTOR``
 (where a difference can tell: its error is second order in that spacing even at a spline
 knot), and the samples must resolve the motion: their quintic interpolation (eqs 29-39 per
-interval, what a follower such as the fake robot executes) stays within RESOLUTION_FRACTION
-of the peak of the motion on that resampling (our addition to MODEL.md: a motion that
+interval, what a follower such as the fake robot executes) keeps ``qd`` and ``qdd`` within
+RESOLUTION_FRACTION of their peak on that resampling (our addition to MODEL.md: a motion that
 wiggles between samples is exact but cannot be executed from them). Without the motion (a
 plan read from a file), the rows are checked by integral
 forms at the plan's own spacing: the increments of ``q`` against the Hermite-corrected
@@ -46,8 +46,10 @@ RESAMPLE_FACTOR = 10  # the resampling spacing is output_dt / RESAMPLE_FACTOR
 # (peak + DERIVATIVE_FLOOR); the platform is stepped from sample to sample, so a finer
 # resampling moves it by a second-order amount.
 SAME_MOTION_FRACTION = 1e-3
-# The plan's quintic interpolation against the motion between samples: x (peak + floor).
+# The plan's quintic interpolation of qd, qdd against the motion between samples: x (peak +
+# floor); the line's wording, which the planner recognises.
 RESOLUTION_FRACTION = 0.05
+RESOLUTION_AGAINST = "the motion between samples (the samples do not resolve it)"
 TORQUE_TOLERANCE = 1e-6  # N m, tau against inverse dynamics of the same row
 BOUND_TOLERANCE = 1e-9  # rad or N m beyond a bound that still counts as on it
 HANDOVER_TOLERANCE = 1e-6  # qd, qdd at the start against the running plan's: x (1 + |value|)
@@ -217,11 +219,12 @@ def _resampled_derivatives(plan: Plan, resample: Resample) -> list[str]:
         error = (np.abs(numeric - rate) / _scale(rate))[1:-1]
         against = f"the derivative of the motion (central differences at {milliseconds:.3g} ms)"
         problems += _worst(plan, name, error, fine[1:-1], against, DERIVATIVE_FRACTION)
-    between = interpolate_quintic(t, plan.q, plan.qd, plan.qdd, fine)
-    for name, value, motion in zip(("q", "qd", "qdd"), between, (q, qd, qdd), strict=True):
+    # rates only: positions differ between grids by the platform's second-order stepping,
+    # which the FK check bounds; a rate's peak is a scale free of the frame's origin
+    _, between_qd, between_qdd = interpolate_quintic(t, plan.q, plan.qd, plan.qdd, fine)
+    for name, value, motion in (("qd", between_qd, qd), ("qdd", between_qdd, qdd)):
         error = np.abs(value - motion) / _scale(motion)
-        against = "the motion between samples (the samples do not resolve it)"
-        problems += _worst(plan, name, error, fine, against, RESOLUTION_FRACTION)
+        problems += _worst(plan, name, error, fine, RESOLUTION_AGAINST, RESOLUTION_FRACTION)
     return problems
 
 

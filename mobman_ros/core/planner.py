@@ -11,6 +11,7 @@ none passes, :class:`Failure` says why in the request's terms.
 from __future__ import annotations
 
 import enum
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,7 +20,13 @@ import numpy as np
 
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.feasibility import check_request, goal_shoulder_hint
-from mobman_ros.core.invariants import Resample, bound_violations, plan_violations
+from mobman_ros.core.invariants import (
+    RESOLUTION_AGAINST,
+    RESOLUTION_FRACTION,
+    Resample,
+    bound_violations,
+    plan_violations,
+)
 from mobman_ros.core.kinematics import manipulability
 from mobman_ros.core.optimizers import OPTIMIZERS
 from mobman_ros.core.optimizers.base import Candidate, GenerationRecord, OptimizerResult
@@ -36,6 +43,7 @@ class FailureKind(enum.Enum):
     NO_FEASIBLE_MOTION = "no feasible motion"  # every individual broke a via-point check
     TORQUE_BOUND = "torque bound"  # the best candidates break a torque bound (hard)
     JOINT_BOUND = "joint bound"
+    UNRESOLVED = "unresolved"  # the output_dt samples do not resolve the best motions
     CHECKS = "checks"  # another invariant of MODEL.md
 
 
@@ -258,8 +266,28 @@ def explain(problem: PlanningProblem, plan: Plan, problems: list[str]) -> tuple[
             f"{hint}the best motion found breaks a joint bound: {bounds[0]}"
             + (f" ({len(bounds) - 1} more)" if len(bounds) > 1 else "")
         )
+    unresolved = [p for p in problems if RESOLUTION_AGAINST in p]
+    if unresolved:
+        return Failure(FailureKind.UNRESOLVED), f"{hint}{_explain_resolution(problem, unresolved)}"
     return Failure(FailureKind.CHECKS), (
         f"{hint}no candidate passed the checks of MODEL.md (first: " + "; ".join(problems) + ")"
+    )
+
+
+def _explain_resolution(problem: PlanningProblem, lines: list[str]) -> str:
+    """The best motion changes faster than its samples show: the output_dt that would do.
+
+    Quintic interpolation's error in the second derivative falls as the fourth power of the
+    spacing once the spacing is small against the motion's features, but these motions have
+    features about as short as the spacing; ``output_dt x RESOLUTION_FRACTION / error``
+    (first order, rounded down to 5 ms) is the estimate given."""
+    worst = max(float(re.search(r"by ([0-9.]+)%", line).group(1)) / 100.0 for line in lines)
+    dt = problem.scenario.output_dt * RESOLUTION_FRACTION / worst
+    dt = max(0.005, np.floor(dt / 0.005) * 0.005)
+    return (
+        f"the best motion found changes faster than its {problem.scenario.output_dt:g} s "
+        f"samples can show ({lines[0]}): give output_dt at most about {dt:.3f} s, or the path "
+        "more time"
     )
 
 

@@ -450,3 +450,28 @@ def test_handover_continuity_of_q_qd_and_qdd(reference):
     stepped = (rates[0], rates[1] + np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0]))
     assert_only(violations(reference, plan, start_rates=stepped),
                 r"qdd\[theta5\] steps by 0\.5 at the handover")  # fmt: skip
+
+
+def test_samples_that_do_not_resolve_the_motion_are_caught(reference):
+    from mobman_ros.core.planner import motion_of
+
+    plan = reference.plan
+    motion = motion_of(reference.problem, np.asarray(plan.metrics["parameters"]))
+    dt = plan.t[1] - plan.t[0]
+    omega = np.pi / dt
+    # A sin^3(omega t): zero value, rate and acceleration at every sample, not between them
+    amplitude = 0.1 * np.abs(plan.qdd[:, 3]).max() / (1.5 * omega**2)
+
+    def wiggling(times):
+        q, qd, qdd = motion(times)
+        x = omega * times
+        s, c = np.sin(x), np.cos(x)
+        q, qd, qdd = q.copy(), qd.copy(), qdd.copy()
+        q[:, 3] += amplitude * s**3
+        qd[:, 3] += amplitude * 3 * s**2 * c * omega
+        qdd[:, 3] += amplitude * (6 * s * c**2 - 3 * s**3) * omega**2
+        return q, qd, qdd
+
+    problems = violations(reference, plan, resample=wiggling)
+    assert problems and all("the samples do not resolve it" in p for p in problems), problems
+    assert any(p.startswith("qdd[theta4]") for p in problems)

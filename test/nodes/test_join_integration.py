@@ -20,10 +20,9 @@ from sensor_msgs.msg import JointState
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 
 pytestmark = pytest.mark.integration
-
-PLANNER, ROBOT = "mobman_planner", "mobman_fake_robot"
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +47,8 @@ def graph(launch, config_dir):
 def robot_event(graph, state, plan, since=0, timeout=30.0):
     def match(s):
         values = cv.status_values(s)
-        return s.name.startswith(ROBOT) and values.get("state") == state and plan in s.message
+        robot = sn.ROBOT_EXECUTION.matches(s.name)
+        return robot and values.get("state") == state and plan in s.message
 
     return graph.wait_status(match, since, timeout)
 
@@ -60,8 +60,9 @@ def test_offset_paths_are_joined_planned_and_executed(graph):
         mark = graph.mark()
         graph.path_pub.publish(cv.path_msg(np.array([first, target]), "map"))
         status = graph.wait_status(
-            lambda s: s.name.startswith(PLANNER)
-            and ("published" in s.message or s.level == DiagnosticStatus.ERROR),
+            lambda s: sn.PLANNER_PLANNING.matches(s.name)
+            and "published" in s.message
+            or s.level == DiagnosticStatus.ERROR,
             mark,
             timeout=30.0,
         )

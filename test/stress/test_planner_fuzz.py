@@ -310,7 +310,9 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_
         "odom": probe.publisher("odom", Odometry, DEEP),
         "joint_states": probe.publisher("joint_states", JointState, DEEP),
     }
+    # the node plans with the general method (the scenario file is the paper's)
     scenario = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    scenario = scenario.with_changes(method="general")
     expected = plan_scenario(scenario).plan
 
     # warm-up: the paper path (loads the compiled kernels), then the baseline memory

@@ -385,6 +385,22 @@ class SmoothPath:
     def derivatives(self, t: np.ndarray, count: int = 4) -> list[np.ndarray]:
         """Position and its first ``count`` (<= 4) time derivatives at ``t`` (S,), (S, 3) each."""
         t = np.asarray(t, float)
+        spline, length = self._curve()
+        if spline is None:  # a single point held
+            held = np.broadcast_to(np.asarray(self.waypoints, float)[0], t.shape + (3,)).copy()
+            return [held] + [np.zeros(t.shape + (3,)) for _ in range(count)]
+        if length is None:  # a spline in time
+            return spline.derivatives(t, count)
+        sigma = septic_rest_to_rest(self.duration, t, count)
+        s = [sigma[0] * length] + [d * length for d in sigma[1:]]
+        g = spline.derivatives(s[0], count)
+        return _compose(g, [d[:, None] for d in s], count)
+
+    def _curve(self) -> tuple[QuinticSpline | None, float | None]:
+        """The spline (built once) and, for an untimed path at rest, its chord length (m)."""
+        cached = self.__dict__.get("_cached_curve")
+        if cached is not None:
+            return cached
         points = np.asarray(self.waypoints, float)
         zero = np.zeros(3)
         moving = bool(np.any(self.start_velocity) or np.any(self.start_acceleration))
@@ -393,22 +409,20 @@ class SmoothPath:
             chord = np.linalg.norm(np.diff(points, axis=0), axis=1)
             knots = self.duration * np.concatenate(([0.0], np.cumsum(chord))) / chord.sum()
         if knots is not None:
-            spline = QuinticSpline(
-                knots, points, (self.start_velocity, self.start_acceleration), (zero, zero)
-            )
-            return spline.derivatives(t, count)
-        chord = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
-        length = chord[-1]
-        if length == 0.0:
-            held = np.broadcast_to(points[0], t.shape + (3,)).copy()
-            return [held] + [np.zeros(t.shape + (3,)) for _ in range(count)]
-        tangents = np.diff(points[[0, 1, -2, -1]], axis=0)[[0, 2]]
-        tangents = tangents / np.linalg.norm(tangents, axis=1, keepdims=True)
-        geometric = QuinticSpline(chord, points, (tangents[0], zero), (tangents[1], zero))
-        sigma = septic_rest_to_rest(self.duration, t, count)
-        s = [sigma[0] * length] + [d * length for d in sigma[1:]]
-        g = geometric.derivatives(s[0], count)
-        return _compose(g, [d[:, None] for d in s], count)
+            start = (np.asarray(self.start_velocity), np.asarray(self.start_acceleration))
+            cached = (QuinticSpline(knots, points, start, (zero, zero)), None)
+        else:
+            steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+            chord = np.concatenate(([0.0], np.cumsum(steps)))
+            if chord[-1] == 0.0:
+                cached = (None, None)
+            else:
+                tangents = np.diff(points[[0, 1, -2, -1]], axis=0)[[0, 2]]
+                tangents = tangents / np.linalg.norm(tangents, axis=1, keepdims=True)
+                spline = QuinticSpline(chord, points, (tangents[0], zero), (tangents[1], zero))
+                cached = (spline, float(chord[-1]))
+        object.__setattr__(self, "_cached_curve", cached)
+        return cached
 
 
 def _compose(g: list[np.ndarray], s: list[np.ndarray], count: int) -> list[np.ndarray]:
@@ -479,9 +493,7 @@ class EndEffectorPath:
             raise ValueError("derivatives beyond the acceleration exist only for 'general'")
         t = np.asarray(t, float)
         if self.join_duration <= 0.0:
-            return self._smooth(self.waypoints, self.duration, self.times, moving=True).derivatives(
-                t, count
-            )
+            return self._whole().derivatives(t, count)
         join = self.join_duration
         after = self.proper().derivatives(t - join, count)
         before = _join_values(self.join_polynomial(), t, join, count)
@@ -490,12 +502,24 @@ class EndEffectorPath:
 
     def proper(self) -> SmoothPath:
         """The path proper after the join (from rest, its own clock starting at 0)."""
-        points = np.asarray(self.waypoints, float)[1:]
-        times = None
-        if self.times is not None:
-            times = np.asarray(self.times, float)[1:]
-            times = times - times[0]
-        return self._smooth(points, self.duration - self.join_duration, times, moving=False)
+        cached = self.__dict__.get("_proper")
+        if cached is None:
+            points = np.asarray(self.waypoints, float)[1:]
+            times = None
+            if self.times is not None:
+                times = np.asarray(self.times, float)[1:]
+                times = times - times[0]
+            cached = self._smooth(points, self.duration - self.join_duration, times, moving=False)
+            object.__setattr__(self, "_proper", cached)
+        return cached
+
+    def _whole(self) -> SmoothPath:
+        """The whole path as one smooth path (no join), built once."""
+        cached = self.__dict__.get("_whole_path")
+        if cached is None:
+            cached = self._smooth(self.waypoints, self.duration, self.times, moving=True)
+            object.__setattr__(self, "_whole_path", cached)
+        return cached
 
     def join_polynomial(self) -> np.ndarray:
         """Coefficients (6, 3) of the join in local time from 0 to ``join_duration``."""

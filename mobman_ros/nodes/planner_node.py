@@ -104,10 +104,12 @@ STOP_ANNOUNCEMENTS = QoSProfile(
 
 @dataclass(frozen=True)
 class PathRequest:
-    """What a request plans: waypoints (K, 3) [m] and optional times (K,) [s]."""
+    """What a request plans: waypoints (K, 3) [m] and optional times (K,) [s]; a detour
+    (msg_docs/safety.md) also fixes its handover (ns), the one its safety check assumed."""
 
     waypoints: np.ndarray
     times: np.ndarray | None
+    handover_ns: int | None = None
 
 
 @dataclass(frozen=True)
@@ -427,6 +429,8 @@ class PlannerNode(Node):
             busy = self._timeline.busy(now)
             if busy:
                 handover = now + int(handover_delay * NS)
+                if path.handover_ns is not None:  # a detour: the handover it was checked for
+                    handover = path.handover_ns
                 q, qd, wheels = self._timeline.state(handover)
             robot = None if busy else self._fresh_robot_state(now, settings.state_timeout)
         if busy:
@@ -646,8 +650,10 @@ class PlannerNode(Node):
             verdict = monitor.on_obstacles(self._timeline, obstacles, now, handover)
         planning = self._worker.running is not None
         if verdict.action is Action.DETOUR:
+            with self._lock:  # the detour carries the end effector along the rest of its path
+                rest = PathRequest(*monitor.rest_of_path(self._timeline, handover), handover)
             with self._worker.lock:  # pending before the detour can be published
-                request = self._submit("obstacles", None)
+                request = self._submit("obstacles", rest)
                 with self._lock:
                     self._detour = (request.id, verdict)
         elif verdict.action in (Action.STOP, Action.EMERGENCY_STOP):

@@ -31,6 +31,9 @@ from mobman_ros.core.sweep import first_contact
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
 
+# Waypoints of a detour's path (the rest of the running plan's end-effector path).
+DETOUR_WAYPOINTS = 20
+
 
 class Action(enum.Enum):
     """What the planner does about the running plan."""
@@ -172,6 +175,21 @@ class SafetyMonitor:
             stop.peak_torque_ratio,
             fraction,
         )
+
+    def rest_of_path(
+        self, timeline: PlanTimeline, handover_ns: int, points: int = DETOUR_WAYPOINTS
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """What a detour plans: the end-effector path the running plan still has to follow
+        from ``handover_ns`` on, as timed waypoints (K, 3) [m] and times (K,) [s from the
+        handover] (its ``ee_ref``, at most ``points`` of them, the last at its end)."""
+        record = timeline.active(handover_ns)
+        if record is None:
+            raise LookupError("no plan has been published")
+        plan = record.plan
+        start = float(np.clip((handover_ns - record.stamp_ns) / NS, 0.0, plan.duration))
+        times = np.linspace(start, plan.duration, max(2, points))
+        waypoints = np.stack([np.interp(times, plan.t, plan.ee_ref[:, j]) for j in range(3)], -1)
+        return waypoints, times - start
 
     # -- decisions -----------------------------------------------------------------------
     def on_obstacles(

@@ -128,3 +128,13 @@ def test_stop_of_a_plan_not_started_holds(setup):
     stop = monitor.stop_at(timeline, STAMP - NS)
     assert stop.plan.t.size == 2 and np.all(stop.plan.qd == 0.0)
     np.testing.assert_allclose(stop.rest_pose, plan.q[0])
+
+
+def test_the_detour_follows_the_rest_of_the_end_effector_path(setup):
+    _, plan, timeline, monitor = setup
+    waypoints, times = monitor.rest_of_path(timeline, at(2.0))
+    assert times[0] == 0.0 and times[-1] == pytest.approx(plan.duration - 2.0)
+    assert np.all(np.diff(times) > 0.0)
+    k = int(np.argmin(np.abs(plan.t - 2.0)))
+    np.testing.assert_allclose(waypoints[0], plan.ee_ref[k], atol=1e-9)
+    np.testing.assert_allclose(waypoints[-1], plan.ee_ref[-1], atol=1e-12)

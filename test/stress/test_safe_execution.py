@@ -505,7 +505,7 @@ def run(start_node, probe_for, figures, config_dir, name, obstacles, stops, seed
     out = figures(name)
     rng = np.random.default_rng(seed)
     paper = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")  # config/planner.yaml
-    paper_plan = plan_scenario(paper).plan
+    paper_plan = plan_scenario(paper.with_changes(method="general")).plan  # the node's method
     out.update(seed=seed, obstacle_trials=[], stop_trials=[])
     rig = Rig(start_node, probe_for, config_dir)
     rig.paper_plan = paper_plan

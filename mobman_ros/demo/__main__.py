@@ -4,8 +4,8 @@ Starts the recorder, the planner and the fake robot as separate processes (loopb
 publishes the paper's obstacle and path, lets the robot execute, publishes a second path
 mid-execution (topic-driven replanning with a handover in motion), waits for the end, stops
 every process cleanly (the recorder last, so the bag is complete), reviews the bag and prints
-where the bag and figures are, with the review's summary. Ctrl-C at any point stops all
-processes and leaves a valid bag.
+where the bag and figures are, with the review's summary. Ctrl-C (SIGINT) or SIGTERM at any
+point stops all processes, leaves a finished bag, and the demo exits 130 (143 for SIGTERM).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import numpy as np
 
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.demo.processes import NodeProcess, demo_environment
+from mobman_ros.signals import Interrupted, StopSignals
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = REPO / "config" / "scenarios" / "paper_obstacle.yaml"
@@ -29,6 +30,20 @@ SECOND_PATH = np.array([[-2.4, 2.6, 1.6]])
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the demo; exit status 0 when both plans were executed, 130 after SIGINT, 143
+    after SIGTERM (mobman_ros/signals.py), 1 otherwise. After a signal every node is stopped
+    and the bag finished and reviewed, unless a second signal cuts the review short."""
+    signals = StopSignals(raise_=True).install()
+    try:
+        return _main(argv, signals)
+    except Interrupted as exc:  # a signal before the nodes started, or during the review
+        print(f"\ninterrupted ({exc})", flush=True)
+        return signals.exit_code or exc.exit_code
+    finally:
+        signals.ignore()
+
+
+def _main(argv: list[str] | None, signals: StopSignals) -> int:
     parser = argparse.ArgumentParser(prog="mobman-demo", description=__doc__.splitlines()[0])
     parser.add_argument("--output-dir", type=Path, default=REPO / "runs")
     parser.add_argument(
@@ -50,41 +65,45 @@ def main(argv: list[str] | None = None) -> int:
         {k: env[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "ROS_LOG_DIR")}
     )
     scenario = load_scenario(SCENARIO)
-    nodes = [
-        NodeProcess.start(
-            "recorder",
-            "mobman_ros.nodes.recorder_node",
-            ["-p", f"output_dir:={output_dir}", "-p", f"bag_name:={bag_name}"],
-            env,
-            log_dir,
-        ),
-        NodeProcess.start(
-            "planner",
-            "mobman_ros.nodes.planner_node",
-            ["--params-file", str(REPO / "config" / "planner.yaml")],
-            env,
-            log_dir,
-        ),
-        NodeProcess.start(
-            "fake_robot",
-            "mobman_ros.nodes.fake_robot_node",
-            ["--params-file", str(REPO / "config" / "fake_robot.yaml")],
-            env,
-            log_dir,
-        ),
-    ]
-    print(f"mobman demo: domain {env['ROS_DOMAIN_ID']}, logs in {log_dir}", flush=True)
+    nodes: list[NodeProcess] = []
     outcome = 1
     try:
-        outcome = _run(scenario, nodes, args, started)
-    except KeyboardInterrupt:
-        print("\ninterrupted: stopping the nodes", flush=True)
-        outcome = 130
+        with signals.deferred():  # every process started is in `nodes`, so it gets stopped
+            for name, module, ros_args in (
+                (
+                    "recorder",
+                    "mobman_ros.nodes.recorder_node",
+                    ["-p", f"output_dir:={output_dir}", "-p", f"bag_name:={bag_name}"],
+                ),
+                (
+                    "planner",
+                    "mobman_ros.nodes.planner_node",
+                    ["--params-file", str(REPO / "config" / "planner.yaml")],
+                ),
+                (
+                    "fake_robot",
+                    "mobman_ros.nodes.fake_robot_node",
+                    ["--params-file", str(REPO / "config" / "fake_robot.yaml")],
+                ),
+            ):
+                if signals.requested:
+                    break
+                nodes.append(NodeProcess.start(name, module, ros_args, env, log_dir))
+        if signals.requested:
+            raise Interrupted(signals.received)
+        print(f"mobman demo: domain {env['ROS_DOMAIN_ID']}, logs in {log_dir}", flush=True)
+        outcome = _run(scenario, nodes, args, started, signals)
+    except Interrupted as exc:
+        print(f"\ninterrupted ({exc}): stopping the nodes", flush=True)
+        outcome = exc.exit_code
     finally:
-        for node in nodes[1:] + nodes[:1]:  # the recorder last: it sees everything
-            code = node.stop()
-            if code not in (0, -2, 130):
-                print(f"{node.name} exited with {code}; see {node.log_path}", flush=True)
+        with signals.deferred():  # the recorder last: it sees everything
+            for node in sorted(nodes, key=lambda n: n.name == "recorder"):
+                code = node.stop()
+                if code != 0:
+                    print(f"{node.name} exited with {code}; see {node.log_path}", flush=True)
+    if signals.requested:
+        outcome = signals.exit_code
     bag_dir = output_dir / bag_name
     if not bag_dir.is_dir():
         print(f"no bag was written; see {log_dir}", flush=True)
@@ -100,22 +119,33 @@ def main(argv: list[str] | None = None) -> int:
     return outcome
 
 
-def _run(scenario, nodes: list[NodeProcess], args: argparse.Namespace, started: float) -> int:
+def _run(
+    scenario,
+    nodes: list[NodeProcess],
+    args: argparse.Namespace,
+    started: float,
+    signals: StopSignals,
+) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from mobman_ros.demo.driver import DemoDriver
 
-    rclpy.init(args=[])
-    driver = DemoDriver()
-    executor = SingleThreadedExecutor()
-    executor.add_node(driver)
+    # rclpy's handlers would shut the context down under spin_once (ExternalShutdownException)
+    with signals.deferred():  # a signal here is seen by the first spin_until
+        rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+        driver = DemoDriver()
+        executor = SingleThreadedExecutor()
+        executor.add_node(driver)
     progress = _Progress()
     try:
         deadline = started + args.timeout
 
         def spin_until(condition, what: str) -> None:
             while not condition():
+                if signals.requested:
+                    raise Interrupted(signals.received)
                 executor.spin_once(timeout_sec=0.05)
                 progress.show(driver.state.progress, nodes)
                 dead = [n.name for n in nodes if not n.running()]
@@ -146,11 +176,12 @@ def _run(scenario, nodes: list[NodeProcess], args: argparse.Namespace, started: 
         progress.show(f"stopped: {exc}", nodes, final=True)
         return 1
     finally:
-        for error in driver.state.errors:
-            print(f"planner error: {error}", flush=True)
-        executor.shutdown()
-        driver.destroy_node()
-        rclpy.try_shutdown()
+        with signals.deferred():
+            for error in driver.state.errors:
+                print(f"planner error: {error}", flush=True)
+            executor.shutdown()
+            driver.destroy_node()
+            rclpy.try_shutdown()
 
 
 class _Progress:

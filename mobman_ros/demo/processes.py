@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -9,6 +10,8 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+RESEND_S = 0.5  # stop() repeats its signal this often while the node runs
 
 
 def demo_environment(log_dir: Path) -> dict[str, str]:
@@ -49,6 +52,9 @@ class NodeProcess:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,  # a terminal Ctrl-C reaches the demo only; it stops these
+            # SIGINT ignored until the node installs its handlers (run_node): a SIGINT while
+            # it still imports is lost instead of a KeyboardInterrupt traceback; stop() resends
+            preexec_fn=_ignore_sigint,
         )
         log.close()
         return cls(name, process, log_path)
@@ -57,12 +63,20 @@ class NodeProcess:
         return self.process.poll() is None
 
     def stop(self, timeout_s: float = 10.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL if it will not stop; returns the exit code."""
+        """SIGINT (again every RESEND_S, in case the node was still starting), then SIGTERM,
+        then SIGKILL if it will not stop; returns the exit code (0: it stopped cleanly)."""
         for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            deadline = time.monotonic() + wait
+            sent = -math.inf
+            while self.running() and time.monotonic() < deadline:
+                if time.monotonic() - sent >= RESEND_S:
+                    self.process.send_signal(sig)
+                    sent = time.monotonic()
+                time.sleep(0.05)
             if not self.running():
                 break
-            self.process.send_signal(sig)
-            deadline = time.monotonic() + wait
-            while self.running() and time.monotonic() < deadline:
-                time.sleep(0.05)
         return self.process.wait()
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)

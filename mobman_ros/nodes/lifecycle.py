@@ -1,16 +1,31 @@
-"""The Jazzy run idiom shared by the node executables (STYLE.md): init, spin, shut down."""
+"""The Jazzy run idiom shared by the node executables (STYLE.md): init, spin, shut down.
+
+Shutdown order (mobman_ros/signals.py): SIGINT or SIGTERM only set a flag; the spin loop
+sees it within ``SPIN_PERIOD_S``, then ``before_destroy`` runs (the recorder finishes its
+bag), ``destroy_node`` stops the node's worker threads (they may still publish: the context
+is alive), and only then is the context shut down. rclpy installs no signal handlers of its
+own, so nothing shuts the context down under a running thread.
+"""
 
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable
 
 import rclpy
 import rclpy.logging
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from mobman_ros.core.errors import PlanningInputError
+from mobman_ros.signals import StopSignals
+
+# How often the spin loop looks at the stop flag (a Python signal handler runs only when the
+# main thread is back in Python, i.e. when a wait for callbacks returns), s.
+SPIN_PERIOD_S = 0.1
+CALLBACK_WAIT_S = 5.0  # for callbacks still running in a MultiThreadedExecutor's pool, s
 
 
 def run_node(
@@ -18,26 +33,57 @@ def run_node(
     make_executor: Callable[[], Executor],
     name: str,
     args: list[str] | None = None,
+    before_destroy: Callable[[Node], None] | None = None,
 ) -> None:
-    """Init rclpy, build the node and spin it until SIGINT/SIGTERM, then shut down cleanly.
+    """Init rclpy, build the node and spin it until SIGINT/SIGTERM, then shut down cleanly
+    (exit status 0).
 
     Invalid parameters (a PlanningInputError while building the node) end the process with
     one FATAL log line and exit code 2.
     """
-    rclpy.init(args=args)
+    stop = StopSignals(raise_=False).install()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node: Node | None = None
+    executor: Executor | None = None
     try:
-        node = make_node()
-    except PlanningInputError as exc:
-        rclpy.logging.get_logger(name).fatal(f"invalid parameters: {exc}")
-        rclpy.try_shutdown()
-        sys.exit(2)
-    executor = make_executor()
-    executor.add_node(node)
-    try:
-        executor.spin()
+        try:
+            node = make_node()
+        except PlanningInputError as exc:
+            rclpy.logging.get_logger(name).fatal(f"invalid parameters: {exc}")
+            rclpy.try_shutdown()
+            sys.exit(2)
+        executor = make_executor()
+        executor.add_node(node)
+        while not stop.requested and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        pass  # only when something else shut the context down or raised KeyboardInterrupt
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        with stop.deferred():
+            if node is not None and before_destroy is not None:
+                before_destroy(node)
+            if executor is not None:
+                _wait_for_callbacks(executor, CALLBACK_WAIT_S)
+                executor.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+            stop.ignore()
+
+
+def _wait_for_callbacks(executor: Executor, timeout_s: float) -> None:
+    """Wait for the callbacks an executor has dispatched and not finished: a
+    MultiThreadedExecutor hands them to its thread pool, where they may not even have
+    started when spin_once returns. rclpy 7.1's ``Executor.shutdown`` does not wait for them
+    (it tests ``_is_shutdown`` right after setting it), and a callback that runs after the
+    node is destroyed fails ("cannot use Destroyable because destruction was requested",
+    printed as "The following exception was never retrieved")."""
+    deadline = time.monotonic() + timeout_s
+    for task in list(getattr(executor, "_futures", ())):  # MultiThreadedExecutor's tasks
+        while not task.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if task.done():
+            task.exception()  # fetched: a failed callback was already logged by its guard
+    tracker = getattr(executor, "_work_tracker", None)
+    if tracker is not None:
+        tracker.wait(max(0.0, deadline - time.monotonic()))

@@ -142,6 +142,7 @@ class PlannerNode(Node):
         self._marker_ids: set[tuple[str, int]] = set()
         self._refused: tuple[str, int] = ("", 0)  # last refused obstacle message, time
         self._robot_fresh = False  # the last look at odom + joint_states found them fresh
+        self._closed = False  # set once the worker has stopped: nothing is published after
 
         group = ReentrantCallbackGroup()
         self._arm_pub = self.create_publisher(JointTrajectory, "arm_trajectory", LATCHED)
@@ -585,12 +586,17 @@ class PlannerNode(Node):
         if record is not None:
             markers += cv.plan_markers(record.plan, robot, frame, record.stamp_ns)
         with self._lock:
+            if self._closed:
+                return
             stale = cv.deleted_markers(self._marker_ids, markers, frame, now)
             self._marker_ids = {(m.ns, m.id) for m in markers}
             self._marker_pub.publish(MarkerArray(markers=stale + markers))
 
     def _report(self, name: str, level: str, message: str, values: dict) -> None:
-        publish_status(self._diag_pub, self._now_ns(), name, level, message, values, NODE_NAME)
+        with self._lock:
+            if self._closed:
+                return
+            publish_status(self._diag_pub, self._now_ns(), name, level, message, values, NODE_NAME)
         if level == "OK" and name == STATUS_PLANNING and ": generation" in message:
             return  # progress goes to /diagnostics only
         log_line(self.get_logger(), level, message)
@@ -602,7 +608,13 @@ class PlannerNode(Node):
         return guarded(callback, self.get_logger())
 
     def destroy_node(self) -> None:
+        """Stop the planning thread first (a running GA stops at its next generation and may
+        still report, the context being alive), then nothing more is published."""
         self._worker.stop()
+        with self._lock:
+            self._closed = True
+        if self._worker.alive:
+            self.get_logger().warn("planning thread still busy at shutdown: its output is dropped")
         super().destroy_node()
 
 

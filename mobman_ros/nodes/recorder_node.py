@@ -32,7 +32,7 @@ from typing import Any
 import rclpy
 import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -40,6 +40,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
+from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.recording.bag_writer import (
     BagWriter,
     OfferedQos,
@@ -304,8 +305,9 @@ class RecorderNode(Node):
         """Finish the bag: write what is queued, the summary and the final metadata.yaml."""
         self._poll_timer.cancel()
         self.bag.close()
-        # After SIGINT/SIGTERM the context is shut down and /rosout cannot be published on:
-        # log to the console only (a logger of another name has no rosout publisher).
+        # run_node calls this before the context is shut down; if something else shut it
+        # down, /rosout cannot be published on: log to the console only (a logger of another
+        # name has no rosout publisher).
         logger = (
             self.get_logger()
             if self.context.ok()
@@ -324,18 +326,13 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Entry point ``recorder_node``: init, spin, finish the bag on SIGINT/SIGTERM, shut down."""
+    run_node(RecorderNode, SingleThreadedExecutor, NODE_NAME, args, before_destroy=_close)
+
+
+def _close(node: Node) -> None:
+    assert isinstance(node, RecorderNode)
+    node.close()
 
 
 if __name__ == "__main__":

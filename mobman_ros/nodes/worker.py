@@ -95,6 +95,11 @@ class LatestRequestWorker:
         with self.lock:
             return self._running
 
+    @property
+    def alive(self) -> bool:
+        """Whether the thread still runs (after :meth:`stop`: it did not stop in time)."""
+        return self._thread.is_alive()
+
     def stop(self, timeout: float = 5.0) -> None:
         """Stop the thread (the running handler sees should_stop) and join it."""
         with self.lock:

@@ -25,6 +25,7 @@ from mobman_ros.cli import OneLineArgumentParser, UsageError, fail
 from mobman_ros.review.bag_reader import BagReadError, read_bag
 from mobman_ros.review.figures import write_figures
 from mobman_ros.review.summary import MISSING_EFFECTS, execution_rows, plan_rows, review
+from mobman_ros.signals import exits_on_signals
 
 PROG = "mobman-review"
 
@@ -129,8 +130,10 @@ def build_parser() -> OneLineArgumentParser:
     return parser
 
 
+@exits_on_signals
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``mobman-review``; returns the exit status."""
+    """Entry point of ``mobman-review``; returns the exit status (130 after SIGINT, 143 after
+    SIGTERM: mobman_ros/signals.py)."""
     try:
         args = build_parser().parse_args(argv)
     except UsageError as exc:

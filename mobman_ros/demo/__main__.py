@@ -10,17 +10,24 @@ point stops all processes, leaves a finished bag, and the demo exits 130 (143 fo
 
 from __future__ import annotations
 
-import argparse
-import os
-import sys
-import time
-from pathlib import Path
-
-import numpy as np
-
-from mobman_ros.core.scenario import load_scenario
-from mobman_ros.demo.processes import NodeProcess, demo_environment
 from mobman_ros.signals import Interrupted, StopSignals
+
+# Installed before the heavy imports below when run as a program: a signal while they load
+# is recorded (no KeyboardInterrupt traceback) and main() ends at once with 130 or 143.
+SIGNALS = StopSignals(raise_=False)
+if __name__ == "__main__":
+    SIGNALS.install()
+
+import argparse  # noqa: E402
+import os  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from mobman_ros.core.scenario import load_scenario  # noqa: E402
+from mobman_ros.demo.processes import NodeProcess, demo_environment  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = REPO / "config" / "scenarios" / "paper_obstacle.yaml"
@@ -33,8 +40,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run the demo; exit status 0 when both plans were executed, 130 after SIGINT, 143
     after SIGTERM (mobman_ros/signals.py), 1 otherwise. After a signal every node is stopped
     and the bag finished and reviewed, unless a second signal cuts the review short."""
-    signals = StopSignals(raise_=True).install()
+    signals = SIGNALS.install()  # again: when main() is called without running the module
+    signals.raise_ = True
     try:
+        if signals.requested:
+            raise Interrupted(signals.received)
         return _main(argv, signals)
     except Interrupted as exc:  # a signal before the nodes started, or during the review
         print(f"\ninterrupted ({exc})", flush=True)

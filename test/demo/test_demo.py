@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -72,29 +73,51 @@ def test_demo_records_the_whole_run_and_reviews_it(ros_env, tmp_path):
     assert f"bag:     {bag}" in run.stdout
 
 
-def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(ros_env, tmp_path):
-    """SIGINT to the demo while the robot executes: every node stops, the bag is finished
-    (both readers open it, counts match metadata.yaml) and nothing is left running."""
+# What a clean shutdown never prints (issue 11), in the demo's output or a node's log.
+SHUTDOWN_FAILURES = (
+    "Traceback",
+    "RCLError",
+    "ExternalShutdownException",
+    "guard_condition.c",
+    "never retrieved",
+    "exited with",  # the demo's line for a node that did not exit 0 on its SIGINT
+)
+
+
+@pytest.mark.parametrize(
+    ("wait_for", "signum", "code"),
+    [
+        ("executing plan", signal.SIGINT, 130),  # recording, planning done, robot moving
+        ("mobman demo: domain", signal.SIGTERM, 143),  # the nodes are still starting
+    ],
+    ids=["sigint-executing", "sigterm-starting"],
+)
+def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(ros_env, tmp_path, wait_for, signum, code):
+    """A signal to the demo's process group (a terminal's Ctrl-C) while the robot executes,
+    or SIGTERM while the nodes start: the demo exits 130 (143), every node stops cleanly,
+    the bag is finished (both readers open it, counts match metadata.yaml), nothing prints a
+    traceback and nothing is left running."""
     demo = subprocess.Popen(
         [sys.executable, "-m", "mobman_ros.demo", "--output-dir", str(tmp_path)],
         env=ros_env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        process_group=0,
     )
     deadline = time.monotonic() + 90
     seen = ""
     while time.monotonic() < deadline:
         line = demo.stdout.readline()
         seen += line
-        if "executing plan" in line:
+        if wait_for in line or not line:
             break
-    else:
+    if wait_for not in seen:
         demo.kill()
-        pytest.fail(f"the demo never started executing:\n{seen[-2000:]}")
-    demo.send_signal(signal.SIGINT)
-    out, _ = demo.communicate(timeout=60)
-    assert demo.returncode == 130, seen[-1000:] + out[-2000:]
+        pytest.fail(f"the demo never printed {wait_for!r}:\n{seen[-2000:]}")
+    os.killpg(demo.pid, signum)
+    out, _ = demo.communicate(timeout=90)
+    assert demo.returncode == code, seen[-1000:] + out[-2000:]
     bag = _bag(tmp_path)
     metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     listed = {
@@ -103,8 +126,12 @@ def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(ros_env, tmp_path):
     }
     assert _counts_mcap(bag) == listed
     assert _counts_rosbags(bag) == listed
-    assert listed.get("/arm_trajectory", 0) >= 1
-    assert "exited with" not in out  # each node stopped on its SIGINT
+    if signum == signal.SIGINT:
+        assert listed.get("/arm_trajectory", 0) >= 1
+    logs = {p.name: p.read_text(errors="replace") for p in tmp_path.glob("*_logs/*.log")}
+    for name, text in {"demo output": seen + out, **logs}.items():
+        found = [f for f in SHUTDOWN_FAILURES if f in text]
+        assert not found, f"{name} printed {found}:\n{text[-3000:]}"
     assert _nodes_in_domain(ros_env["ROS_DOMAIN_ID"]) == []
 
 

@@ -11,11 +11,17 @@ given; :meth:`PlanFollower.step` advances to a ROS time:
 - the arm follows its trajectory by quintic interpolation of position, velocity and
   acceleration.
 
-Plans keep their stamps' timing: a plan runs from its stamp, so one that becomes due late
-joins at ``elapsed = now - stamp``; it is accepted only when the robot's state then is within
-``tolerance`` of the plan's (m for x, y; rad for the angles), otherwise refused and the
-current motion goes on. Tracking figures compare the robot with the plan's reference (the
-base trajectory, else the planned path, plus the arm trajectory) at every step.
+Timing (msg_docs/trajectories.md, "Late delivery"): a plan runs from its *start*, normally its
+stamp. A plan from rest (zero rates at its first point) that arrives after its stamp (at most
+``max_delivery_delay`` after) while the robot is at rest at the plan's first state starts
+on arrival instead: it runs *shifted*,
+``shift = arrival - stamp`` behind its stamps. A plan that hands over from a moving plan
+inherits the shift of the plan it replaces, so the switch happens in the same state the
+planner planned it from. A plan whose start has passed joins at ``elapsed = now - start``;
+it is accepted only when the robot's state then is within ``tolerance`` of the plan's (m for
+x, y; rad for the angles), otherwise refused and the current motion goes on. Tracking
+figures compare the robot with the plan's reference (the base trajectory, else the planned
+path, plus the arm trajectory) at every step.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ from mobman_ros.nodes.conversions import (
 )
 
 NS = 1_000_000_000
+REST_RATE = 1e-9  # rad/s: a first point with every rate at most this is a start from rest
 
 
 @dataclass
@@ -59,10 +66,26 @@ class ExecutablePlan:
     wheels: JointTrajectoryArrays
     base: BaseTrajectoryArrays | None = None
     path: PathReference | None = None
+    shift_ns: int = 0  # how far behind its stamps the robot runs it (late delivery), ns
 
     @property
     def duration(self) -> float:
         return max(self.arm.duration, self.wheels.duration)
+
+    @property
+    def start_ns(self) -> int:
+        """When the robot starts it: its stamp, plus the shift of a late delivery."""
+        return self.stamp_ns + self.shift_ns
+
+    @property
+    def end_ns(self) -> int:
+        return self.start_ns + int(self.duration * NS)
+
+    @property
+    def from_rest(self) -> bool:
+        """Whether it starts at rest: every arm and wheel rate of its first point is zero."""
+        rates = np.concatenate((self.arm.velocities[0], self.wheels.velocities[0]))
+        return bool(np.all(np.abs(rates) <= REST_RATE))
 
     @property
     def name(self) -> str:
@@ -211,9 +234,13 @@ class PlanFollower:
         time_ns: int,
         tolerance: float = 0.05,
         substeps: int = 5,
+        max_delivery_delay: float = 5.0,
     ) -> None:
+        """``tolerance``: largest start mismatch (m, rad); ``max_delivery_delay``: a plan from
+        rest arriving at most this long (s) after its stamp may start on arrival."""
         self.robot = robot
         self.tolerance = tolerance
+        self.max_delivery_ns = int(max_delivery_delay * NS)
         self.substeps = substeps
         self.state = RobotState(pose=np.array(q0[:3], float), arm=np.array(q0[3:], float))
         self.state.effort = self._holding_torques()
@@ -223,22 +250,53 @@ class PlanFollower:
         self.time_ns = time_ns
         self.events: list[Event] = []
         self.last_plan: str = ""
+        self._history: list[ExecutablePlan] = []  # the last plans run (for their shifts)
 
     # -- plans ---------------------------------------------------------------------------
-    def offer(self, plan: ExecutablePlan) -> None:
-        """Queue a plan; it starts at its stamp. Plans queued at or after its stamp are
-        dropped (a newer plan replaces them). ScenarioError when it is already over."""
-        if plan.stamp_ns + int(plan.duration * NS) <= self.time_ns:
+    def offer(self, plan: ExecutablePlan, now_ns: int | None = None) -> None:
+        """Queue a plan that arrived at ``now_ns`` (default: the robot's time); it starts at
+        its start (stamp plus shift, see the module docstring). Plans queued to start at or
+        after it are dropped (a newer plan replaces them). ScenarioError when it is over."""
+        arrival = self.time_ns if now_ns is None else max(now_ns, self.time_ns)
+        late = arrival - plan.stamp_ns
+        shifted = ""
+        if not plan.from_rest:
+            plan.shift_ns = self._shift_before(plan.stamp_ns)
+        elif 0 < late <= self.max_delivery_ns and self._at_rest(arrival):
+            mismatch = self.start_mismatch(plan, 0.0)
+            if mismatch <= self.tolerance:
+                plan.shift_ns = late
+                shifted = (
+                    f"; it arrived {late / NS:.3f} s after its stamp with the robot at rest at "
+                    f"its start (mismatch {mismatch:.4f}): it starts now, {late / NS:.3f} s "
+                    "behind its stamps"
+                )
+        if plan.end_ns <= arrival:
             raise ScenarioError(
-                f"plan {plan.name} ended {(self.time_ns - plan.stamp_ns) / NS - plan.duration:.3f}"
-                " s ago"
+                f"plan {plan.name} ended {(arrival - plan.end_ns) / NS:.3f} s ago"
+                + (f" (arrived {late / NS:.3f} s after its stamp)" if late > 0 else "")
             )
-        dropped = [p.name for p in self.queue if p.stamp_ns >= plan.stamp_ns]
-        self.queue = [p for p in self.queue if p.stamp_ns < plan.stamp_ns] + [plan]
-        message = f"queued plan {plan.name}, starts in {(plan.stamp_ns - self.time_ns) / NS:.3f} s"
+        dropped = [p.name for p in self.queue if p.start_ns >= plan.start_ns]
+        self.queue = [p for p in self.queue if p.start_ns < plan.start_ns] + [plan]
+        message = f"queued plan {plan.name}, starts in {(plan.start_ns - arrival) / NS:.3f} s"
+        if plan.shift_ns and not shifted:
+            message += f", {plan.shift_ns / NS:.3f} s behind its stamps as the plan it replaces"
+        message += shifted
         if dropped:
             message += f"; replaces queued plan(s) {', '.join(dropped)}"
-        self.events.append(Event("OK", "queued", message, {"plan": plan.name}))
+        values = {"plan": plan.name, "late_s": max(late, 0) / NS, "shift_s": plan.shift_ns / NS}
+        self.events.append(Event("WARN" if shifted else "OK", "queued", message, values))
+
+    def _at_rest(self, time_ns: int) -> bool:
+        """Whether the robot is at rest at ``time_ns``: no plan running then or before."""
+        running = self.current is not None and self.current.end_ns > time_ns
+        return not running and not any(p.start_ns <= time_ns for p in self.queue)
+
+    def _shift_before(self, stamp_ns: int) -> int:
+        """The shift of the latest plan stamped before ``stamp_ns`` (the one a handover plan
+        replaces): queued, running, or the last one run; 0 without one."""
+        earlier = [p for p in self.plans() + self._history if p.stamp_ns < stamp_ns]
+        return max(earlier, key=lambda p: p.stamp_ns).shift_ns if earlier else 0
 
     def plans(self) -> list[ExecutablePlan]:
         return ([self.current] if self.current else []) + self.queue
@@ -247,9 +305,9 @@ class PlanFollower:
     def step(self, now_ns: int) -> None:
         """Advance the robot to ROS time ``now_ns``, switching to plans as they fall due."""
         t = self.time_ns
-        while self.queue and self.queue[0].stamp_ns <= now_ns:
+        while self.queue and self.queue[0].start_ns <= now_ns:
             plan = self.queue.pop(0)
-            switch = max(plan.stamp_ns, t)
+            switch = max(plan.start_ns, t)
             self._advance(t, switch)
             t = switch
             self._activate(plan, t)
@@ -257,7 +315,7 @@ class PlanFollower:
         self.time_ns = max(now_ns, t)
 
     def _activate(self, plan: ExecutablePlan, time_ns: int) -> None:
-        elapsed = (time_ns - plan.stamp_ns) / NS
+        elapsed = (time_ns - plan.start_ns) / NS
         mismatch = self.start_mismatch(plan, elapsed)
         if elapsed >= plan.duration or mismatch > self.tolerance:
             why = (
@@ -266,6 +324,11 @@ class PlanFollower:
                 else f"its state at {elapsed:.3f} s is {mismatch:.4f} from the robot's "
                 f"(start_tolerance {self.tolerance})"
             )
+            if elapsed > 0 and elapsed < plan.duration:
+                why += (
+                    f": it became due {elapsed:.3f} s after its start, and a plan cannot be "
+                    "joined under way unless the robot is in its state at that time"
+                )
             self.events.append(
                 Event("ERROR", "refused", f"refused plan {plan.name}: {why}", {"plan": plan.name})
             )
@@ -281,13 +344,19 @@ class PlanFollower:
             )
         self.current = plan
         self.last_plan = plan.name
+        self._history = [*self._history[-3:], plan]
         self.tracking = Tracking()
         self.events.append(
             Event(
                 "OK",
                 "executing",
                 f"executing plan {plan.name}",
-                {"plan": plan.name, "joined_at_s": elapsed, "start_mismatch": mismatch},
+                {
+                    "plan": plan.name,
+                    "joined_at_s": elapsed,
+                    "start_mismatch": mismatch,
+                    "shift_s": plan.shift_ns / NS,
+                },
             )
         )
 
@@ -310,7 +379,7 @@ class PlanFollower:
         plan = self.current
         if plan is None or t1_ns <= t0_ns:
             return
-        e0, e1 = (t0_ns - plan.stamp_ns) / NS, (t1_ns - plan.stamp_ns) / NS
+        e0, e1 = (t0_ns - plan.start_ns) / NS, (t1_ns - plan.start_ns) / NS
         finished = e1 >= plan.duration
         e1 = min(e1, plan.duration)
         times = np.linspace(e0, e1, self.substeps + 1)
@@ -366,7 +435,7 @@ class PlanFollower:
     def status(self) -> Event:
         """The current state as an event (for the periodic diagnostic)."""
         if self.current is not None:
-            elapsed = (self.time_ns - self.current.stamp_ns) / NS
+            elapsed = (self.time_ns - self.current.start_ns) / NS
             return Event(
                 "OK",
                 "executing",

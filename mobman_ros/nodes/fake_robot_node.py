@@ -6,8 +6,9 @@ Interface (msg_docs/fake_robot_node.md): ``arm_trajectory``, ``wheel_trajectory`
 
 A plan is the arm and wheel trajectories of one ``header.stamp``; it is checked (joint
 names, strictly increasing ``time_from_start``, finite values), queued, and started at its
-stamp if the robot is then within ``start_tolerance`` of it; base_trajectory (else
-planned_path) is the tracking reference. The motion itself is
+stamp if the robot is then within ``start_tolerance`` of it (a plan from rest that arrives
+late starts on arrival, shifted; msg_docs/trajectories.md, "Late delivery");
+base_trajectory (else planned_path) is the tracking reference. The motion itself is
 :class:`mobman_ros.nodes.execution.PlanFollower`.
 """
 
@@ -54,7 +55,12 @@ class FakeRobotNode(Node):
         self._settings = fake_robot_settings(declare(self, fake_robot_specs()))
         s = self._settings
         self._follower = PlanFollower(
-            s.robot, s.initial_q, self._now_ns(), s.start_tolerance, s.substeps
+            s.robot,
+            s.initial_q,
+            self._now_ns(),
+            s.start_tolerance,
+            s.substeps,
+            max_delivery_delay=s.max_delivery_delay,
         )
         self._parts: dict[int, dict[str, object]] = {}
         self._started: set[int] = set()
@@ -155,7 +161,7 @@ class FakeRobotNode(Node):
                 stamp, parts["arm"], parts["wheels"], parts.get("base"), parts.get("path")
             )
             try:
-                self._follower.offer(plan)
+                self._follower.offer(plan, self._now_ns())
             except PlanningInputError as exc:
                 self._emit(Event("ERROR", "refused", f"refused plan {name}: {exc}", {"plan": name}))
             self._flush_events()

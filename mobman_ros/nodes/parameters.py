@@ -230,6 +230,12 @@ def fake_robot_specs() -> list[ParameterSpec]:
             "largest start mismatch accepted, m for x, y and rad for angles",
             (0.0, 100.0),
         ),
+        ParameterSpec(
+            "max_delivery_delay",
+            5.0,
+            "a plan from rest arriving at most this long after its stamp starts on arrival, s",
+            (0.0, 3600.0),
+        ),
         ParameterSpec("initial.x", 3.163, "initial platform x, m"),
         ParameterSpec("initial.y", -0.581, "initial platform y, m"),
         ParameterSpec("initial.heading", 2.6779, "initial platform heading, rad"),
@@ -328,6 +334,7 @@ class FakeRobotSettings:
     frame_id: str
     child_frame_id: str
     start_tolerance: float
+    max_delivery_delay: float
     initial_q: np.ndarray
 
 
@@ -353,6 +360,7 @@ def fake_robot_settings(values: Mapping[str, Any]) -> FakeRobotSettings:
         frame_id=str(values["frame_id"]),
         child_frame_id=str(values["child_frame_id"]),
         start_tolerance=float(values["start_tolerance"]),
+        max_delivery_delay=float(values["max_delivery_delay"]),
         initial_q=q0,
     )
 

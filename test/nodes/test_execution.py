@@ -117,19 +117,41 @@ def test_a_start_beyond_tolerance_is_refused_and_the_robot_stays(paper):
     np.testing.assert_array_equal(follower.state.q, q0)
 
 
-def test_a_late_plan_joins_on_its_stamps_timeline(paper):
+def test_a_late_plan_from_rest_starts_on_arrival_behind_its_stamps(paper):
+    """Late delivery (msg_docs/trajectories.md): the robot at rest at the plan's first state
+    runs a plan from rest that arrives 1.5 s after its stamp from its arrival, whole."""
     scenario, plan = paper
-    follower = PlanFollower(scenario.robot, plan.q[0], T0 + 3 * TICK)  # 60 ms late
-    follower.offer(executable(plan, scenario.robot, T0))
-    run(follower, T0 + 4 * TICK)
+    late = int(1.5 * NS)
+    follower = PlanFollower(scenario.robot, plan.q[0], T0 + late - TICK // 2)
+    follower.offer(executable(plan, scenario.robot, T0), T0 + late)
+    queued = follower.events[-1]
+    assert queued.level == "WARN" and "1.500 s after its stamp" in queued.message
+    assert queued.values["shift_s"] == pytest.approx(1.5)
+    run(follower, T0 + late + int(plan.duration * NS) + NS)
     executing = next(e for e in follower.events if e.state == "executing")
-    assert executing.values["joined_at_s"] == pytest.approx(0.06)
-    assert follower.current is not None
+    assert executing.values["joined_at_s"] == 0.0
+    assert executing.values["shift_s"] == pytest.approx(1.5)
+    done = [e for e in follower.events if e.state == "done"]
+    assert len(done) == 1 and done[0].values["ee_error_max_m"] < 0.01
+    np.testing.assert_allclose(follower.state.arm, plan.q[-1, 3:], atol=1e-12)
+
+
+def test_a_late_plan_from_rest_is_refused_when_the_robot_is_elsewhere(paper):
+    scenario, plan = paper
+    q0 = plan.q[0].copy()
+    q0[1] += 0.2
+    follower = PlanFollower(scenario.robot, q0, T0 + NS)
+    follower.offer(executable(plan, scenario.robot, T0), T0 + NS)
+    run(follower, T0 + 2 * NS)
+    refused = [e for e in follower.events if e.state == "refused"]
+    assert len(refused) == 1 and "after its start" in refused[0].message
+    np.testing.assert_array_equal(follower.state.q, q0)
 
 
 def test_a_plan_that_is_over_is_refused(paper):
+    """Later than max_delivery_delay, a plan from rest keeps its stamps: over, refused."""
     scenario, plan = paper
-    follower = PlanFollower(scenario.robot, plan.q[0], T0 + 6 * NS)
+    follower = PlanFollower(scenario.robot, plan.q[0], T0 + 6 * NS, max_delivery_delay=5.0)
     with pytest.raises(Exception, match="ended"):
         follower.offer(executable(plan, scenario.robot, T0))
 
@@ -171,3 +193,61 @@ def test_handover_switches_at_the_stamp_without_a_jump(paper):
     np.testing.assert_allclose(
         forward_kinematics(robot, follower.state.q), waypoints[-1], atol=0.01
     )
+
+
+def test_a_handover_after_a_late_start_keeps_the_shift_and_joins_without_a_jump(paper):
+    """The planner plans the handover from its own timeline (the stamps); the robot, 1.5 s
+    behind them, runs the new plan 1.5 s behind too: it switches in the planned state."""
+    scenario, first = paper
+    robot = scenario.robot
+    late = int(1.5 * NS)
+    handover = T0 + 2 * NS
+    q, qd, _ = state_at(first, (handover - T0) / NS)
+    second = plan_scenario(scenario_from_state(scenario, q, np.array([[-2.0, 2.3, 1.8]]), qd=qd))
+    assert second.plan is not None
+    follower = PlanFollower(robot, first.q[0], T0 + late - TICK // 2)
+    follower.offer(executable(first, robot, T0), T0 + late)
+    log = []
+    run(follower, T0 + late + NS, log)
+    wheels = executable(first, robot, T0).wheels_at(np.array([(handover - T0) / NS]))[0][0]
+    follower.offer(executable(second.plan, robot, handover, wheels=wheels))
+    queued = follower.events[-1]
+    assert queued.values["shift_s"] == pytest.approx(1.5) and "as the plan it replaces" in (
+        queued.message
+    )
+    run(follower, handover + late + int(second.plan.duration * NS) + NS, log)
+    states = [e.state for e in follower.events]
+    assert "refused" not in states and states.count("preempted") == 1 and states[-1] == "done"
+    switch = next(e for e in follower.events if e.state == "executing" and e.values["plan"]
+                  == cv.stamp_text(handover))
+    assert switch.values["start_mismatch"] < 1e-3 and switch.values["joined_at_s"] == 0.0
+    q_log = np.array([s[1] for s in log])
+    peak_qdd = np.max(np.abs(np.vstack((first.qdd, second.plan.qdd))), axis=0)
+    assert np.all(np.abs(np.diff(q_log, n=2, axis=0)) <= 1.5 * peak_qdd * (TICK / NS) ** 2 + 2e-4)
+
+
+def test_a_late_handover_joins_under_way_or_is_refused(paper):
+    """A handover plan that arrives after its start joins at ``now - start`` when the robot
+    is then in the plan's state (within start_tolerance), else it is refused with the
+    reason and the running plan goes on."""
+    scenario, first = paper
+    robot = scenario.robot
+    handover = T0 + 2 * NS
+    q, qd, _ = state_at(first, 2.0)
+    second = plan_scenario(scenario_from_state(scenario, q, np.array([[-2.0, 2.3, 1.8]]), qd=qd))
+    wheels = executable(first, robot, T0).wheels_at(np.array([2.0]))[0][0]
+    for delay, joins in ((2 * TICK, True), (int(1.5 * NS), False)):
+        follower = PlanFollower(robot, first.q[0], T0 - TICK)
+        follower.offer(executable(first, robot, T0))
+        run(follower, handover + delay)
+        follower.offer(executable(second.plan, robot, handover, wheels=wheels))
+        run(follower, handover + delay + 2 * TICK)
+        states = [e.state for e in follower.events]
+        if joins:
+            assert follower.current.stamp_ns == handover and "refused" not in states
+            executing = [e for e in follower.events if e.state == "executing"][-1]
+            assert executing.values["joined_at_s"] == pytest.approx(delay / NS, abs=TICK / NS)
+        else:
+            refused = [e for e in follower.events if e.state == "refused"]
+            assert len(refused) == 1 and "joined under way" in refused[0].message
+            assert follower.current.stamp_ns == T0

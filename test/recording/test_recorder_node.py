@@ -191,6 +191,7 @@ def test_sigint_finishes_a_bag_with_every_message_and_the_latched_path(
     expected = {"/ee_path": 1, "/joint_states": 30, "/diagnostics": 10}
     recorder.wait_for_counts(expected)
     assert recorder.stop(signal.SIGINT) == 0, recorder.log()
+    assert "Traceback" not in recorder.log() and "RCLError" not in recorder.log()
 
     bag = recorder.bag_dir()
     assert bag.name == "sigint_run"
@@ -229,6 +230,7 @@ def test_sigterm_finishes_the_bag_when_sigint_is_ignored(publisher_node, start_r
         joint_states.publish(_joint_state(i))
     recorder.wait_for_counts({"/joint_states": 12})
     assert recorder.stop(signal.SIGTERM) == 0, recorder.log()
+    assert "Traceback" not in recorder.log() and "RCLError" not in recorder.log()
 
     bag = recorder.bag_dir()
     assert re.fullmatch(r"\d{8}_\d{6}(_\d+)?", bag.name), bag.name

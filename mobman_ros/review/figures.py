@@ -114,9 +114,14 @@ def _one(path: Path, kind: str, draw: Callable[[Figure], bool], written: list[Pa
 
 
 def _segments(r: Review) -> list[tuple[Execution, float, float]]:
-    """The executions that ran: (execution, first, last) in s from the plan's stamp."""
-    return [(e, 0.0 if e.start_ns <= e.plan.stamp_ns else (e.start_ns - e.plan.stamp_ns) / NS,
-             (e.end_ns - e.plan.stamp_ns) / NS) for e in r.executions if e.ran]
+    """The executions that ran: (execution, first, last) in s of plan time (from the plan's
+    stamp, plus the shift of a late delivery)."""
+    out = []
+    for e in r.executions:
+        if e.ran:
+            zero = e.plan.stamp_ns + e.shift_ns
+            out.append((e, max(0.0, (e.start_ns - zero) / NS), (e.end_ns - zero) / NS))
+    return out
 
 
 def _pick(t: np.ndarray, first: float, last: float) -> np.ndarray:
@@ -142,7 +147,8 @@ def _scene(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
             continue
         t = plan.arm.t[_pick(plan.arm.t, first, last)]
         q = plan.reference_q(t)
-        pieces.append((_seconds(r, plan.stamp_ns, t), forward_kinematics(r.robot, q), q))
+        zero = plan.stamp_ns + execution.shift_ns
+        pieces.append((_seconds(r, zero, t), forward_kinematics(r.robot, q), q))
     executed = r.executed.odom_pose
     drew = False
     if pieces:
@@ -208,13 +214,13 @@ def _joints(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
         platform = plan.platform()
         if platform is not None:
             picks = _pick(platform[0], first, last)
-            t = _seconds(r, plan.stamp_ns, platform[0][picks])
+            t = _seconds(r, plan.stamp_ns + execution.shift_ns, platform[0][picks])
             for j in range(3):
                 axes[j].plot(t, platform[1][picks, j], color=f"C{k % 10}", label=label, **PLANNED)
             planned = True
         if plan.arm is not None:
             picks = _pick(plan.arm.t, first, last)
-            t = _seconds(r, plan.stamp_ns, plan.arm.t[picks])
+            t = _seconds(r, plan.stamp_ns + execution.shift_ns, plan.arm.t[picks])
             for j in range(3):
                 axes[3 + j].plot(t, plan.arm.positions[picks, j], color=f"C{k % 10}",
                                  label=label, **PLANNED)
@@ -277,7 +283,7 @@ def _torques(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
             if trajectory is None:
                 continue
             picks = _pick(trajectory.t, first, last)
-            t = _seconds(r, plan.stamp_ns, trajectory.t[picks])
+            t = _seconds(r, plan.stamp_ns + execution.shift_ns, trajectory.t[picks])
             for j, column in enumerate(columns):
                 ax.plot(t, trajectory.effort[picks, j], color=f"C{column}",
                         label=f"{ACTUATORS[column]} planned", **PLANNED)
@@ -326,7 +332,8 @@ def _manipulability(figure: Figure, r: Review, name: str, skipped: list[str]) ->
         if samples is None:
             continue
         picks = _pick(samples[0], first, last)
-        ax.plot(_seconds(r, execution.plan.stamp_ns, samples[0][picks]), samples[1][picks],
+        zero = execution.plan.stamp_ns + execution.shift_ns
+        ax.plot(_seconds(r, zero, samples[0][picks]), samples[1][picks],
                 color=f"C{k % 10}", label=f"planned {execution.plan.name}", **PLANNED)
         planned = True
     if not planned:

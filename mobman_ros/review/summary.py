@@ -87,6 +87,7 @@ PLANNER_STATUS = f"{PLANNER_NODE}: planning"  # progress, outcome
 ROBOT_NODE = "mobman_fake_robot"
 ROBOT_STATUS = f"{ROBOT_NODE}: execution"
 # planner progress (one per generation, throttled to 10 Hz) and outcome values
+KEY_SHIFT = "shift_s"  # fake robot: how far behind its stamps a plan runs, s
 KEY_REQUEST = "request"
 KEY_SOURCE = "source"
 KEY_GENERATION = "generation"
@@ -623,6 +624,7 @@ class Execution:
     end_ns: int
     end: str
     preempted: bool = False
+    shift_ns: int = 0  # how far behind its stamps the robot ran it (late delivery), ns
     samples: int = 0
     ee_max: float | None = None
     ee_rms: float | None = None
@@ -641,9 +643,12 @@ class Execution:
 
 def executions(plans: Sequence[RecordedPlan], events: Sequence[RobotEvent],
                bag_end_ns: int | None) -> list[Execution]:
-    """Each recorded plan's turn: the stamp timeline (module docstring), without the plans
-    the robot refused; figures are filled by :func:`track`."""
+    """Each recorded plan's turn: the stamp timeline (module docstring), each plan shifted
+    by the ``shift_s`` the robot reported for it (late delivery, msg_docs/trajectories.md),
+    without the plans the robot refused; figures are filled by :func:`track`."""
     refused = {e.plan for e in events if e.state == "refused"}
+    shifts = {e.plan: int(round(float(e.values[KEY_SHIFT]) * NS)) for e in events
+              if e.state in ("queued", "executing") and KEY_SHIFT in e.values}
     kept: list[RecordedPlan] = []
     dropped: list[RecordedPlan] = []
     for plan in plans:  # publication order
@@ -654,19 +659,23 @@ def executions(plans: Sequence[RecordedPlan], events: Sequence[RobotEvent],
     kept.sort(key=lambda p: p.stamp_ns)
     out = []
     for k, plan in enumerate(kept):
-        end, how, preempted = plan.end_ns, "done", False
+        shift = shifts.get(plan.name, 0)
+        start = plan.stamp_ns + shift
+        end, how, preempted = plan.end_ns + shift, "done", False
         if not plan.duration:  # a stub of unknown length: until the robot said so
             ends = [e.time_ns for e in events if e.plan == plan.name
                     and e.state in ("done", "preempted")]
-            end = ends[-1] if ends else bag_end_ns if bag_end_ns is not None else plan.stamp_ns
-        if k + 1 < len(kept) and kept[k + 1].stamp_ns < end:
-            end, how, preempted = kept[k + 1].stamp_ns, f"preempted by {kept[k + 1].name}", True
+            end = ends[-1] if ends else bag_end_ns if bag_end_ns is not None else start
+        if k + 1 < len(kept):
+            following = kept[k + 1]
+            next_start = following.stamp_ns + shifts.get(following.name, 0)
+            if next_start < end:
+                end, how, preempted = next_start, f"preempted by {following.name}", True
         if bag_end_ns is not None and end > bag_end_ns:
-            end = max(plan.stamp_ns, bag_end_ns)
-            how = "running at the end of the bag" if end > plan.stamp_ns \
-                else "not started (bag ended)"
+            end = max(start, bag_end_ns)
+            how = "running at the end of the bag" if end > start else "not started (bag ended)"
             preempted = False
-        out.append(Execution(plan, plan.stamp_ns, end, how, preempted))
+        out.append(Execution(plan, start, end, how, preempted, shift))
     out += [Execution(p, p.stamp_ns, p.stamp_ns, "replaced before its start") for p in dropped]
     out += [Execution(p, p.stamp_ns, p.stamp_ns, "refused") for p in plans if p.name in refused]
     for execution in out:
@@ -703,7 +712,7 @@ def track(execution: Execution, executed: Executed, robot: RobotParams) -> None:
         return
     if executed.ee_t is not None:
         picks = window(executed.ee_t, execution)
-        q_ref = plan.reference_q((executed.ee_t[picks] - plan.stamp_ns) / NS)
+        q_ref = plan.reference_q((executed.ee_t[picks] - execution.start_ns) / NS)
         if picks.size and q_ref is not None:
             error = np.linalg.norm(executed.ee[picks] - forward_kinematics(robot, q_ref), axis=-1)
             execution.samples = int(picks.size)
@@ -723,7 +732,7 @@ def track(execution: Execution, executed: Executed, robot: RobotParams) -> None:
                 ok = dt > 0
                 slip = np.concatenate((slip, np.abs(lateral[ok] / dt[ok])))
             execution.slip_odom = float(np.max(slip))
-            reference = plan.platform_at((executed.odom_t[picks] - plan.stamp_ns) / NS)
+            reference = plan.platform_at((executed.odom_t[picks] - execution.start_ns) / NS)
             if reference is not None:
                 rates, heading = reference[1], pose[picks, 2]
                 execution.slip_asked = float(np.max(np.abs(

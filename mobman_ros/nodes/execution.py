@@ -11,17 +11,16 @@ given; :meth:`PlanFollower.step` advances to a ROS time:
 - the arm follows its trajectory by quintic interpolation of position, velocity and
   acceleration.
 
-Timing (msg_docs/trajectories.md, "Late delivery"): a plan runs from its *start*, normally its
-stamp. A plan from rest (zero rates at its first point) that arrives after its stamp (at most
-``max_delivery_delay`` after) while the robot is at rest at the plan's first state starts
-on arrival instead: it runs *shifted*,
-``shift = arrival - stamp`` behind its stamps. A plan that hands over from a moving plan
-inherits the shift of the plan it replaces, so the switch happens in the same state the
-planner planned it from. A plan whose start has passed joins at ``elapsed = now - start``;
-it is accepted only when the robot's state then is within ``tolerance`` of the plan's (m for
-x, y; rad for the angles), otherwise refused and the current motion goes on. Tracking
-figures compare the robot with the plan's reference (the base trajectory, else the planned
-path, plus the arm trajectory) at every step.
+Timing (msg_docs/trajectories.md, "Late delivery"): a plan runs from its *start*, normally
+its stamp. A plan from rest (zero rates at its first point) that arrives after its stamp (at
+most ``max_delivery_delay`` after) while the robot is at rest at the plan's first state
+starts on arrival instead: it runs *shifted*, ``shift = arrival - stamp`` behind its stamps.
+A plan that hands over from a moving plan inherits the shift of the plan it replaces, so the
+switch happens in the same state the planner planned it from. A plan whose start has passed
+joins at ``elapsed = now - start``; it is accepted only when the robot's state then is
+within ``tolerance`` of the plan's (m for x, y; rad for the angles), otherwise refused and
+the current motion goes on. Tracking figures compare the robot with the plan's reference
+(the base trajectory, else the planned path, plus the arm trajectory) at every step.
 """
 
 from __future__ import annotations

@@ -593,10 +593,9 @@ class PlannerNode(Node):
             self._marker_pub.publish(MarkerArray(markers=stale + markers))
 
     def _report(self, name: str, level: str, message: str, values: dict) -> None:
-        with self._lock:
-            if self._closed:
-                return
-            publish_status(self._diag_pub, self._now_ns(), name, level, message, values, NODE_NAME)
+        if self._closed:  # (no lock: callbacks must not queue behind each other's publish)
+            return
+        publish_status(self._diag_pub, self._now_ns(), name, level, message, values, NODE_NAME)
         if level == "OK" and name == STATUS_PLANNING and ": generation" in message:
             return  # progress goes to /diagnostics only
         log_line(self.get_logger(), level, message)
@@ -611,8 +610,7 @@ class PlannerNode(Node):
         """Stop the planning thread first (a running GA stops at its next generation and may
         still report, the context being alive), then nothing more is published."""
         self._worker.stop()
-        with self._lock:
-            self._closed = True
+        self._closed = True
         if self._worker.alive:
             self.get_logger().warn("planning thread still busy at shutdown: its output is dropped")
         super().destroy_node()

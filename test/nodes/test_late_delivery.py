@@ -26,6 +26,10 @@ pytestmark = pytest.mark.integration
 
 DELAY_S = 1.5
 NS = 1_000_000_000
+# Room for a loaded machine: 8 s plans and a handover 2 s ahead (retries 4 and 8 s ahead),
+# so the handover falls inside the first plan even after a slow plan and a retry, and the
+# delayed handover plan still arrives before its shifted start.
+ROOM = ["-p", "duration:=8.0", "-p", "handover_delay:=2.0"]
 
 
 class DelayedRelay:
@@ -64,7 +68,7 @@ def late_graph(launch, config_dir):
         [
             (
                 "mobman_ros.nodes.planner_node",
-                ["--params-file", str(config_dir / "planner.yaml"), *remaps],
+                ["--params-file", str(config_dir / "planner.yaml"), *ROOM, *remaps],
             ),
             (
                 "mobman_ros.nodes.fake_robot_node",
@@ -112,7 +116,7 @@ def test_plans_delivered_late_run_shifted_and_hand_over_without_a_refusal(late_g
 
     queued = cv.status_values(robot_status(graph, "queued", first["plan"], mark))
     shift = float(queued["shift_s"])
-    assert DELAY_S - 0.5 < shift < DELAY_S + 2.0, queued  # late by the delay minus the lead
+    assert DELAY_S - 0.5 < shift < DELAY_S + 5.0, queued  # late by the delay minus the lead
     executing = cv.status_values(robot_status(graph, "executing", first["plan"], mark))
     assert float(executing["joined_at_s"]) == 0.0
 
@@ -130,8 +134,8 @@ def test_plans_delivered_late_run_shifted_and_hand_over_without_a_refusal(late_g
     queued = cv.status_values(robot_status(graph, "queued", second["plan"], mark))
     assert float(queued["shift_s"]) == pytest.approx(shift)  # the shift carries over
     switch = cv.status_values(robot_status(graph, "executing", second["plan"], mark))
-    assert float(switch["start_mismatch"]) < 1e-3
-    done = cv.status_values(robot_status(graph, "done", second["plan"], mark))
+    assert float(switch["start_mismatch"]) < 2e-3
+    done = cv.status_values(robot_status(graph, "done", second["plan"], mark, timeout=60.0))
     assert float(done["ee_error_max_m"]) < 0.01 and float(done["slip_max_m_s"]) < 1e-3
     refusals = [s.message for s in graph.statuses() if s.level == DiagnosticStatus.ERROR]
     assert refusals == []

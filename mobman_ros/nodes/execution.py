@@ -15,8 +15,9 @@ Timing (msg_docs/trajectories.md, "Late delivery"): a plan runs from its *start*
 its stamp. A plan from rest (zero rates at its first point) that arrives after its stamp (at
 most ``max_delivery_delay`` after) while the robot is at rest at the plan's first state
 starts on arrival instead: it runs *shifted*, ``shift = arrival - stamp`` behind its stamps.
-A plan that hands over from a moving plan inherits the shift of the plan it replaces, so the
-switch happens in the same state the planner planned it from. A plan whose start has passed
+A plan that hands over from a moving plan, or any plan that arrives while the robot still
+runs or waits for one, inherits the shift of the plan it replaces, so the switch happens in
+the same state the planner planned it from. A plan whose start has passed
 joins at ``elapsed = now - start``; it is accepted only when the robot's state then is
 within ``tolerance`` of the plan's (m for x, y; rad for the angles), otherwise refused and
 the current motion goes on. Tracking figures compare the robot with the plan's reference
@@ -259,9 +260,10 @@ class PlanFollower:
         arrival = self.time_ns if now_ns is None else max(now_ns, self.time_ns)
         late = arrival - plan.stamp_ns
         shifted = ""
-        if not plan.from_rest:
+        at_rest = self._at_rest(arrival)
+        if not plan.from_rest or not at_rest:  # it follows the plan it replaces
             plan.shift_ns = self._shift_before(plan.stamp_ns)
-        elif 0 < late <= self.max_delivery_ns and self._at_rest(arrival):
+        elif 0 < late <= self.max_delivery_ns:
             mismatch = self.start_mismatch(plan, 0.0)
             if mismatch <= self.tolerance:
                 plan.shift_ns = late

@@ -251,3 +251,28 @@ def test_a_late_handover_joins_under_way_or_is_refused(paper):
             refused = [e for e in follower.events if e.state == "refused"]
             assert len(refused) == 1 and "joined under way" in refused[0].message
             assert follower.current.stamp_ns == T0
+
+
+def test_a_plan_at_the_end_of_a_shifted_plan_inherits_the_shift(paper):
+    """make demo under load: the first plan ran 1.6 s behind its stamps, and the planner's
+    handover time fell just past that plan's end by its stamps, so the new plan starts at
+    rest at the first plan's end state. Arriving while the robot still runs the first plan,
+    it takes that plan's shift and starts where the robot stops."""
+    scenario, first = paper
+    robot = scenario.robot
+    late = int(1.6 * NS)
+    end_state = first.q[-1]
+    second = plan_scenario(
+        scenario_from_state(scenario, end_state, np.array([[-2.4, 2.6, 1.6]]))
+    ).plan
+    assert second is not None
+    follower = PlanFollower(robot, first.q[0], T0 + late - TICK // 2)
+    follower.offer(executable(first, robot, T0), T0 + late)
+    run(follower, T0 + late + int(3.5 * NS))
+    stamp = T0 + int(first.duration * NS) + int(0.12 * NS)
+    wheels = executable(first, robot, T0).wheels_at(np.array([first.duration]))[0][0]
+    follower.offer(executable(second, robot, stamp, wheels=wheels), T0 + late + int(3.5 * NS))
+    assert follower.events[-1].values["shift_s"] == pytest.approx(1.6)
+    run(follower, stamp + late + int(second.duration * NS) + NS)
+    states = [e.state for e in follower.events]
+    assert "refused" not in states and states.count("done") == 2

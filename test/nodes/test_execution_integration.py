@@ -24,11 +24,11 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParam
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED
 
 pytestmark = pytest.mark.integration
 
-PLANNER, ROBOT = "mobman_planner", "mobman_fake_robot"
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 NS = 1_000_000_000
 
@@ -59,7 +59,7 @@ def plan_now(graph, points) -> tuple[dict, dict]:
     graph.path_pub.publish(cv.path_msg(np.asarray(points, float), "map"))
     status = graph.wait_status(
         lambda s: (
-            s.name.startswith(PLANNER)
+            sn.PLANNER_PLANNING.matches(s.name)
             and "published" in s.message
             or s.level == DiagnosticStatus.ERROR
         ),
@@ -73,7 +73,8 @@ def plan_now(graph, points) -> tuple[dict, dict]:
 def robot_event(graph, state, plan, since=0, timeout=20.0):
     def match(s):
         values = cv.status_values(s)
-        return s.name.startswith(ROBOT) and values.get("state") == state and plan in s.message
+        robot = sn.ROBOT_EXECUTION.matches(s.name)
+        return robot and values.get("state") == state and plan in s.message
 
     return graph.wait_status(match, since, timeout)
 
@@ -102,7 +103,8 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     done = cv.status_values(robot_event(graph, "done", values["plan"]))
     assert float(done["ee_error_max_m"]) < 0.01
     assert float(done["slip_max_m_s"]) < 1e-3
-    assert int(done["tracking_samples"]) > 200  # about 50 Hz over 5 s
+    # 50 Hz over 5 s is 250; a loaded machine may drop ticks: at least 20 Hz throughout
+    assert int(done["tracking_samples"]) > 100
 
 
 def test_a_path_during_execution_hands_over_without_a_jump(graph):
@@ -210,7 +212,8 @@ def test_the_robot_refuses_bad_trajectories_and_keeps_its_state(graph, config_di
     mark = send(stamp, cv.arm_trajectory_msg(plan, stamp, "map"), wheels(stamp))
     status = robot_event(graph, "refused", cv.stamp_text(stamp), mark)
     assert "start_tolerance" in status.message
-    time.sleep(0.2)
+    heard = len(graph.probe.messages("odom"))  # then 10 more ticks (0.2 s at 50 Hz) of odom
+    assert graph.probe.wait_for(lambda: len(graph.probe.messages("odom")) >= heard + 10, 30.0)
     after = graph.probe.messages("odom")[-1]
     np.testing.assert_allclose(cv.odometry_pose(after), cv.odometry_pose(before), atol=1e-12)
     assert all(

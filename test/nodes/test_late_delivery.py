@@ -87,7 +87,7 @@ def robot_status(graph, state: str, plan: str, since: int = 0, timeout: float = 
     def match(s):
         values = cv.status_values(s)
         return (
-            s.name.endswith("mobman_fake_robot: execution")
+            s.sn.ROBOT_EXECUTION.matches(name)
             and values.get("state") == state
             and plan in s.message
         )
@@ -97,7 +97,7 @@ def robot_status(graph, state: str, plan: str, since: int = 0, timeout: float = 
 
 def published(graph, since: int) -> dict:
     status = graph.wait_status(
-        lambda s: s.name.endswith("mobman_planner: planning")
+        lambda s: s.sn.PLANNER_PLANNING.matches(name)
         and ("published" in s.message or s.level == DiagnosticStatus.ERROR),
         since,
         timeout=30,
@@ -122,7 +122,7 @@ def test_plans_delivered_late_run_shifted_and_hand_over_without_a_refusal(late_g
 
     # a second path while the first runs (robot time 0.5 s in): a handover plan, also late
     graph.wait_status(
-        lambda s: s.name.endswith("mobman_fake_robot: execution")
+        lambda s: s.sn.ROBOT_EXECUTION.matches(name)
         and first["plan"] in s.message
         and float(cv.status_values(s).get("elapsed_s", 0.0)) >= 0.5,
         mark,

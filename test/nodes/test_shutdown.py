@@ -24,6 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import GraphProbe
 
 pytestmark = pytest.mark.integration
@@ -127,17 +128,17 @@ def test_a_signal_to_the_group_stops_planner_and_robot_cleanly(
 ):
     group = Group(ros_env, repo_root, LONG_GA if moment == "planning" else [])
     try:
-        group.status(lambda name, _m: name.endswith("mobman_fake_robot: execution"))
-        group.status(lambda name, _m: name.endswith("mobman_planner: state"))
+        group.status(lambda name, _m: sn.ROBOT_EXECUTION.matches(name))
+        group.status(lambda name, _m: sn.PLANNER_STATE.matches(name))
         if moment == "planning":
             group.publish_path()
             group.status(
-                lambda name, m: name.endswith("mobman_planner: planning") and "generation" in m
+                lambda name, m: sn.PLANNER_PLANNING.matches(name) and "generation" in m
             )
         elif moment == "executing":
             group.publish_path()
             group.status(
-                lambda name, m: name.endswith("mobman_fake_robot: execution")
+                lambda name, m: sn.ROBOT_EXECUTION.matches(name)
                 and m.startswith("executing")
             )
         os.killpg(group.pgid, signum)

@@ -18,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
 
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
 
 from .conftest import PLAN_TOPICS
@@ -87,7 +88,7 @@ def robot_status(graph, state: str, plan: str, since: int = 0, timeout: float = 
     def match(s):
         values = cv.status_values(s)
         return (
-            s.sn.ROBOT_EXECUTION.matches(name)
+            sn.ROBOT_EXECUTION.matches(s.name)
             and values.get("state") == state
             and plan in s.message
         )
@@ -97,7 +98,7 @@ def robot_status(graph, state: str, plan: str, since: int = 0, timeout: float = 
 
 def published(graph, since: int) -> dict:
     status = graph.wait_status(
-        lambda s: s.sn.PLANNER_PLANNING.matches(name)
+        lambda s: sn.PLANNER_PLANNING.matches(s.name)
         and ("published" in s.message or s.level == DiagnosticStatus.ERROR),
         since,
         timeout=30,
@@ -122,7 +123,7 @@ def test_plans_delivered_late_run_shifted_and_hand_over_without_a_refusal(late_g
 
     # a second path while the first runs (robot time 0.5 s in): a handover plan, also late
     graph.wait_status(
-        lambda s: s.sn.ROBOT_EXECUTION.matches(name)
+        lambda s: sn.ROBOT_EXECUTION.matches(s.name)
         and first["plan"] in s.message
         and float(cv.status_values(s).get("elapsed_s", 0.0)) >= 0.5,
         mark,

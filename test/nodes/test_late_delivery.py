@@ -108,6 +108,13 @@ def published(graph, since: int) -> dict:
 
 
 def test_plans_delivered_late_run_shifted_and_hand_over_without_a_refusal(late_graph):
+    try:
+        _late_run(late_graph)
+    except AssertionError as exc:  # with the last diagnostics and the node logs
+        late_graph.fail_with_logs(f"{exc}")
+
+
+def _late_run(late_graph) -> None:
     graph = late_graph
     path_pub = graph.probe.publisher("ee_path", PathMsg)
     mark = graph.mark()

@@ -85,12 +85,16 @@ def late_graph(launch, config_dir):
 
 
 def robot_status(graph, state: str, plan: str, since: int = 0, timeout: float = 30.0):
+    """The robot's first ``state`` event for ``plan`` (for "executing": the start event, with
+    ``joined_at_s``, not the periodic status, which can come first in the same tick)."""
+
     def match(s):
         values = cv.status_values(s)
         return (
             sn.ROBOT_EXECUTION.matches(s.name)
             and values.get("state") == state
             and plan in s.message
+            and (state != "executing" or "joined_at_s" in values)
         )
 
     return graph.wait_status(match, since, timeout)
@@ -110,7 +114,7 @@ def published(graph, since: int) -> dict:
 def test_plans_delivered_late_run_shifted_and_hand_over_without_a_refusal(late_graph):
     try:
         _late_run(late_graph)
-    except AssertionError as exc:  # with the last diagnostics and the node logs
+    except (AssertionError, KeyError) as exc:  # with the last diagnostics and the node logs
         late_graph.fail_with_logs(f"{exc}")
 
 

@@ -162,6 +162,7 @@ class PlannerNode(Node):
         self._marker_ids: set[tuple[str, int]] = set()
         self._refused: tuple[str, int] = ("", 0)  # last refused obstacle message, time
         self._robot_fresh = False  # the last look at odom + joint_states found them fresh
+        self._closed = False  # set once the worker has stopped: nothing is published after
 
         group = ReentrantCallbackGroup()
         self._arm_pub = self.create_publisher(JointTrajectory, "arm_trajectory", LATCHED)
@@ -615,11 +616,15 @@ class PlannerNode(Node):
         if record is not None:
             markers += cv.plan_markers(record.plan, robot, frame, record.stamp_ns)
         with self._lock:
+            if self._closed:
+                return
             stale = cv.deleted_markers(self._marker_ids, markers, frame, now)
             self._marker_ids = {(m.ns, m.id) for m in markers}
             self._marker_pub.publish(MarkerArray(markers=stale + markers))
 
     def _report(self, status: sn.StatusName, level: str, message: str, values: dict) -> None:
+        if self._closed:  # (no lock: callbacks must not queue behind each other's publish)
+            return
         name = status.full_name(self._fqn)
         publish_status(self._diag_pub, self._now_ns(), name, level, message, values, self._fqn)
         if level == "OK" and status == STATUS_PLANNING and ": generation" in message:
@@ -828,7 +833,12 @@ class PlannerNode(Node):
         self._report(STATUS_SAFETY, verdict.level, verdict.reason, values)
 
     def destroy_node(self) -> None:
+        """Stop the planning thread first (a running GA stops at its next generation and may
+        still report, the context being alive), then nothing more is published."""
         self._worker.stop()
+        self._closed = True
+        if self._worker.alive:
+            self.get_logger().warn("planning thread still busy at shutdown: its output is dropped")
         super().destroy_node()
 
 

@@ -84,3 +84,23 @@ def ros_env(make_ros_env: Callable[[], dict[str, str]]) -> dict[str, str]:
     """Environment for the ROS processes one test starts (pass as `env=` to subprocess):
     a fresh ROS_DOMAIN_ID for this test, so its nodes see only each other."""
     return make_ros_env()
+
+
+# What a clean shutdown never prints (issue 11), in a process's output or its log.
+SHUTDOWN_FAILURES = (
+    "Traceback",
+    "RCLError",
+    "ExternalShutdownException",
+    "guard_condition.c",
+    "never retrieved",
+)
+
+
+@pytest.fixture(scope="session")
+def shutdown_failures() -> Callable[..., list[str]]:
+    """``(text, *extra) -> [failure strings found in text]`` (SHUTDOWN_FAILURES + extra)."""
+
+    def found(text: str, *extra: str) -> list[str]:
+        return [f for f in (*SHUTDOWN_FAILURES, *extra) if f in text]
+
+    return found

@@ -73,17 +73,6 @@ def test_demo_records_the_whole_run_and_reviews_it(ros_env, tmp_path):
     assert f"bag:     {bag}" in run.stdout
 
 
-# What a clean shutdown never prints (issue 11), in the demo's output or a node's log.
-SHUTDOWN_FAILURES = (
-    "Traceback",
-    "RCLError",
-    "ExternalShutdownException",
-    "guard_condition.c",
-    "never retrieved",
-    "exited with",  # the demo's line for a node that did not exit 0 on its SIGINT
-)
-
-
 @pytest.mark.parametrize(
     ("wait_for", "signum", "code"),
     [
@@ -92,7 +81,9 @@ SHUTDOWN_FAILURES = (
     ],
     ids=["sigint-executing", "sigterm-starting"],
 )
-def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(ros_env, tmp_path, wait_for, signum, code):
+def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(
+    ros_env, tmp_path, wait_for, shutdown_failures, signum, code
+):
     """A signal to the demo's process group (a terminal's Ctrl-C) while the robot executes,
     or SIGTERM while the nodes start: the demo exits 130 (143), every node stops cleanly,
     the bag is finished (both readers open it, counts match metadata.yaml), nothing prints a
@@ -130,7 +121,7 @@ def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(ros_env, tmp_path, wait_
         assert listed.get("/arm_trajectory", 0) >= 1
     logs = {p.name: p.read_text(errors="replace") for p in tmp_path.glob("*_logs/*.log")}
     for name, text in {"demo output": seen + out, **logs}.items():
-        found = [f for f in SHUTDOWN_FAILURES if f in text]
+        found = shutdown_failures(text, "exited with")  # the demo's line for a node not exiting 0
         assert not found, f"{name} printed {found}:\n{text[-3000:]}"
     assert _nodes_in_domain(ros_env["ROS_DOMAIN_ID"]) == []
 

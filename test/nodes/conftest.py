@@ -17,7 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
@@ -27,6 +27,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED_IN, GraphProbe
 
 DISCOVERY_S = 10.0  # generous: wait_for_service had outliers of 3.3 s (shared notes §1)
@@ -96,6 +97,27 @@ class Graph:
         if found is None:
             self.fail_with_logs(f"no matching diagnostic in {timeout} s")
         return found
+
+    def plan_outcome(self, since: int, timeout: float = 20.0):
+        """The planner's first "published" status or ERROR from ``since`` on."""
+        return self.wait_status(
+            lambda s: (
+                sn.PLANNER_PLANNING.matches(s.name)
+                and "published" in s.message
+                or s.level == DiagnosticStatus.ERROR
+            ),
+            since,
+            timeout,
+        )
+
+    def robot_event(self, state: str, plan: str, since: int = 0, timeout: float = 20.0):
+        """The fake robot's first execution status in ``state`` naming ``plan``."""
+
+        def match(s) -> bool:
+            robot = sn.ROBOT_EXECUTION.matches(s.name)
+            return robot and cv.status_values(s).get("state") == state and plan in s.message
+
+        return self.wait_status(match, since, timeout)
 
     def fail_with_logs(self, message: str) -> None:
         recent = [f"{s.level!r} {s.name}: {s.message}" for s in self.statuses()[-15:]]
@@ -190,6 +212,36 @@ def launch(make_ros_env, repo_root):
     yield start
     for graph in graphs:
         graph.close()
+
+
+@pytest.fixture(scope="session")
+def planner_and_robot(launch, config_dir):
+    """Factory: a planner and a fake robot from the config files, in a fresh domain, with
+    the probe on ``joint_states`` and ``odom`` and ``graph.path_pub`` on ``ee_path``;
+    returned once the planner hears the robot (its state heartbeat says so)."""
+    from nav_msgs.msg import Odometry
+    from nav_msgs.msg import Path as PathMsg
+    from sensor_msgs.msg import JointState
+
+    from mobman_ros.nodes import conversions as cv
+
+    def start() -> Graph:
+        graph = launch(
+            [
+                (module, ["--params-file", str(config_dir / f"{config}.yaml")])
+                for module, config in (
+                    ("mobman_ros.nodes.planner_node", "planner"),
+                    ("mobman_ros.nodes.fake_robot_node", "fake_robot"),
+                )
+            ]
+        )
+        graph.probe.subscribe("joint_states", JointState)
+        graph.probe.subscribe("odom", Odometry)
+        graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
+        graph.wait_status(lambda s: cv.status_values(s).get("robot_state") == "fresh")
+        return graph
+
+    return start
 
 
 def _flatten(mapping: dict, prefix: str = "") -> dict:

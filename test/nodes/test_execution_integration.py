@@ -13,9 +13,6 @@ import time
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from nav_msgs.msg import Odometry
-from nav_msgs.msg import Path as PathMsg
-from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from mobman_ros.core.kinematics import forward_kinematics
@@ -24,7 +21,6 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParam
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.probe import LATCHED
 
 pytestmark = pytest.mark.integration
@@ -34,21 +30,8 @@ NS = 1_000_000_000
 
 
 @pytest.fixture(scope="module")
-def graph(launch, config_dir):
-    graph = launch(
-        [
-            ("mobman_ros.nodes.planner_node", ["--params-file", str(config_dir / "planner.yaml")]),
-            (
-                "mobman_ros.nodes.fake_robot_node",
-                ["--params-file", str(config_dir / "fake_robot.yaml")],
-            ),
-        ]
-    )
-    graph.probe.subscribe("joint_states", JointState)
-    graph.probe.subscribe("odom", Odometry)
-    graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
-    # the planner hears the robot (its state heartbeat says so)
-    graph.wait_status(lambda s: cv.status_values(s).get("robot_state") == "fresh")
+def graph(planner_and_robot):
+    graph = planner_and_robot()
     yield graph
     graph.close()
 
@@ -57,26 +40,10 @@ def plan_now(graph, points) -> tuple[dict, dict]:
     """Publish a path; the planner's outcome values and the plan's four parts."""
     mark = graph.mark()
     graph.path_pub.publish(cv.path_msg(np.asarray(points, float), "map"))
-    status = graph.wait_status(
-        lambda s: (
-            sn.PLANNER_PLANNING.matches(s.name)
-            and "published" in s.message
-            or s.level == DiagnosticStatus.ERROR
-        ),
-        mark,
-    )
+    status = graph.plan_outcome(mark)
     assert status.level == DiagnosticStatus.OK, status.message
     values = cv.status_values(status)
     return values, graph.wait_plan(values["plan"])
-
-
-def robot_event(graph, state, plan, since=0, timeout=20.0):
-    def match(s):
-        values = cv.status_values(s)
-        robot = sn.ROBOT_EXECUTION.matches(s.name)
-        return robot and values.get("state") == state and plan in s.message
-
-    return graph.wait_status(match, since, timeout)
 
 
 def motion(parts) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -101,7 +68,7 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     np.testing.assert_allclose(wheels.effort, expected.tau[:, :2], atol=1e-4)
     assert float(values["total_torque"]) == pytest.approx(expected.metrics["total_torque"], 1e-6)
 
-    done = cv.status_values(robot_event(graph, "done", values["plan"]))
+    done = cv.status_values(graph.robot_event("done", values["plan"]))
     assert float(done["ee_error_max_m"]) < 0.01
     assert float(done["slip_max_m_s"]) < 1e-3
     # 50 Hz over 5 s is 250; a loaded machine may drop ticks: at least 20 Hz throughout
@@ -111,7 +78,7 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
 def test_a_path_during_execution_hands_over_without_a_jump(graph):
     first, first_parts = plan_now(graph, [[2.0, 0.0, 1.0]])  # back to the start
     assert first["start"] == "robot state"
-    robot_event(graph, "executing", first["plan"])
+    graph.robot_event("executing", first["plan"])
     first_stamp = cv.time_ns(first_parts["arm_trajectory"].header.stamp)
     time.sleep(max(0.0, (first_stamp + NS - time.time_ns()) / NS))
     second, second_parts = plan_now(graph, [[0.5, 0.5, 1.2]])
@@ -130,9 +97,9 @@ def test_a_path_during_execution_hands_over_without_a_jump(graph):
     np.testing.assert_allclose(qd2[0], at_handover[1], atol=1e-3)
     assert np.linalg.norm(qd2[0, :2]) > 0.1  # really in motion at the handover
 
-    preempted = robot_event(graph, "preempted", first["plan"])
+    preempted = graph.robot_event("preempted", first["plan"])
     assert second["plan"] in preempted.message
-    done = cv.status_values(robot_event(graph, "done", second["plan"]))
+    done = cv.status_values(graph.robot_event("done", second["plan"]))
     assert float(done["ee_error_max_m"]) < 0.01 and float(done["slip_max_m_s"]) < 1e-3
     reached = forward_kinematics(RobotParams(), q2[-1])
     np.testing.assert_allclose(reached, [0.5, 0.5, 1.2], atol=1e-6)
@@ -200,18 +167,18 @@ def test_the_robot_refuses_bad_trajectories_and_keeps_its_state(graph, config_di
     arm = cv.arm_trajectory_msg(plan, stamp, "map")
     arm.joint_names = ["shoulder", "theta5", "theta6"]
     mark = send(stamp, arm, wheels(stamp))
-    robot_event(graph, "refused", cv.stamp_text(stamp), mark)
+    graph.robot_event("refused", cv.stamp_text(stamp), mark)
 
     stamp += 1000
     arm = cv.arm_trajectory_msg(plan, stamp, "map")
     arm.points[3].time_from_start = arm.points[2].time_from_start
     mark = send(stamp, arm, wheels(stamp))
-    status = robot_event(graph, "refused", cv.stamp_text(stamp), mark)
+    status = graph.robot_event("refused", cv.stamp_text(stamp), mark)
     assert "increase strictly" in status.message
 
     stamp += 1000  # a good plan, but it starts at the paper start, far from the robot
     mark = send(stamp, cv.arm_trajectory_msg(plan, stamp, "map"), wheels(stamp))
-    status = robot_event(graph, "refused", cv.stamp_text(stamp), mark)
+    status = graph.robot_event("refused", cv.stamp_text(stamp), mark)
     assert "start_tolerance" in status.message
     heard = len(graph.probe.messages("odom"))  # then 10 more ticks (0.2 s at 50 Hz) of odom
     assert graph.probe.wait_for(lambda: len(graph.probe.messages("odom")) >= heard + 10, 30.0)

@@ -13,44 +13,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from nav_msgs.msg import Odometry
-from nav_msgs.msg import Path as PathMsg
-from sensor_msgs.msg import JointState
 
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 
 pytestmark = pytest.mark.integration
 
 
 @pytest.fixture(scope="module")
-def graph(launch, config_dir):
-    graph = launch(
-        [
-            ("mobman_ros.nodes.planner_node", ["--params-file", str(config_dir / "planner.yaml")]),
-            (
-                "mobman_ros.nodes.fake_robot_node",
-                ["--params-file", str(config_dir / "fake_robot.yaml")],
-            ),
-        ]
-    )
-    graph.probe.subscribe("joint_states", JointState)
-    graph.probe.subscribe("odom", Odometry)
-    graph.path_pub = graph.probe.publisher("ee_path", PathMsg)
-    graph.wait_status(lambda s: cv.status_values(s).get("robot_state") == "fresh")
+def graph(planner_and_robot):
+    graph = planner_and_robot()
     yield graph
     graph.close()
-
-
-def robot_event(graph, state, plan, since=0, timeout=30.0):
-    def match(s):
-        values = cv.status_values(s)
-        robot = sn.ROBOT_EXECUTION.matches(s.name)
-        return robot and values.get("state") == state and plan in s.message
-
-    return graph.wait_status(match, since, timeout)
 
 
 def test_offset_paths_are_joined_planned_and_executed(graph):
@@ -59,13 +34,7 @@ def test_offset_paths_are_joined_planned_and_executed(graph):
         first = here + np.array([0.0, offset, 0.0])
         mark = graph.mark()
         graph.path_pub.publish(cv.path_msg(np.array([first, target]), "map"))
-        status = graph.wait_status(
-            lambda s: sn.PLANNER_PLANNING.matches(s.name)
-            and "published" in s.message
-            or s.level == DiagnosticStatus.ERROR,
-            mark,
-            timeout=30.0,
-        )
+        status = graph.plan_outcome(mark, timeout=30.0)
         assert status.level == DiagnosticStatus.OK, status.message
         values = cv.status_values(status)
         assert values["start"] == "robot state"
@@ -75,7 +44,7 @@ def test_offset_paths_are_joined_planned_and_executed(graph):
         q, _, _ = cv.whole_body_motion(cv.base_trajectory_arrays(parts["base_trajectory"]), arm)
         robot = RobotParams()
         np.testing.assert_allclose(forward_kinematics(robot, q[0]), here, atol=2e-3)
-        done = cv.status_values(robot_event(graph, "done", values["plan"], mark))
+        done = cv.status_values(graph.robot_event("done", values["plan"], mark, timeout=30.0))
         assert float(done["ee_error_max_m"]) < 0.01
         assert float(done["slip_max_m_s"]) < 1e-3
         here = forward_kinematics(robot, q[-1])

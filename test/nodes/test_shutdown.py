@@ -29,23 +29,14 @@ from mobman_ros.nodes.probe import GraphProbe
 
 pytestmark = pytest.mark.integration
 
-# What a clean shutdown never prints (issue 11).
-SHUTDOWN_FAILURES = (
-    "Traceback",
-    "RCLError",
-    "ExternalShutdownException",
-    "guard_condition.c",
-    "never retrieved",
-    "KeyboardInterrupt",
-)
 PAPER_PATH = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 STOP_S = 20.0  # generous: a GA generation of the big population takes about a second
 # A GA that runs for minutes: its worker thread publishes progress when the signal comes.
 LONG_GA = ["-p", "ga.population_size:=20000", "-p", "ga.generations:=1000"]
 
 
-def assert_clean_exit(process: subprocess.Popen, log: Path, name: str) -> None:
-    """Exit status 0 within STOP_S and no shutdown failure in the log."""
+def assert_clean_exit(process: subprocess.Popen, log: Path, name: str, failures) -> None:
+    """Exit status 0 within STOP_S and no shutdown failure (``failures`` fixture) in the log."""
     try:
         code = process.wait(STOP_S)
     except subprocess.TimeoutExpired:
@@ -54,7 +45,7 @@ def assert_clean_exit(process: subprocess.Popen, log: Path, name: str) -> None:
         pytest.fail(f"{name} still ran {STOP_S} s after the signal:\n{log.read_text()[-3000:]}")
     text = log.read_text(errors="replace")
     assert code == 0, f"{name} exited {code}:\n{text[-3000:]}"
-    found = [f for f in SHUTDOWN_FAILURES if f in text]
+    found = failures(text, "KeyboardInterrupt")
     assert not found, f"{name} printed {found}:\n{text[-3000:]}"
 
 
@@ -66,8 +57,11 @@ class Group:
         self.logs: dict[str, Path] = {}
         self.processes: dict[str, subprocess.Popen] = {}
         for name, module, args in (
-            ("planner", "planner_node", ["--params-file", str(config / "planner.yaml")]
-             + planner_args),
+            (
+                "planner",
+                "planner_node",
+                ["--params-file", str(config / "planner.yaml")] + planner_args,
+            ),
             ("fake_robot", "fake_robot_node", ["--params-file", str(config / "fake_robot.yaml")]),
         ):
             fd, log = tempfile.mkstemp(prefix=f"{name}_", suffix=".log")
@@ -124,7 +118,7 @@ class Group:
     ],
 )
 def test_a_signal_to_the_group_stops_planner_and_robot_cleanly(
-    ros_env, repo_root, moment, signum
+    ros_env, repo_root, shutdown_failures, moment, signum
 ):
     group = Group(ros_env, repo_root, LONG_GA if moment == "planning" else [])
     try:
@@ -132,17 +126,14 @@ def test_a_signal_to_the_group_stops_planner_and_robot_cleanly(
         group.status(lambda name, _m: sn.PLANNER_STATE.matches(name))
         if moment == "planning":
             group.publish_path()
-            group.status(
-                lambda name, m: sn.PLANNER_PLANNING.matches(name) and "generation" in m
-            )
+            group.status(lambda name, m: sn.PLANNER_PLANNING.matches(name) and "generation" in m)
         elif moment == "executing":
             group.publish_path()
             group.status(
-                lambda name, m: sn.ROBOT_EXECUTION.matches(name)
-                and m.startswith("executing")
+                lambda name, m: sn.ROBOT_EXECUTION.matches(name) and m.startswith("executing")
             )
         os.killpg(group.pgid, signum)
         for name, process in group.processes.items():
-            assert_clean_exit(process, group.logs[name], name)
+            assert_clean_exit(process, group.logs[name], name, shutdown_failures)
     finally:
         group.close()

@@ -115,8 +115,10 @@ def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(
         t["topic_metadata"]["name"]: t["message_count"]
         for t in metadata["topics_with_message_count"]
     }
-    assert _counts_mcap(bag) == listed
-    assert _counts_rosbags(bag) == listed
+    # a topic subscribed before the signal but never published (no plan yet) is listed with 0
+    recorded = {topic: count for topic, count in listed.items() if count}
+    assert _counts_mcap(bag) == recorded
+    assert _counts_rosbags(bag) == recorded
     if signum == signal.SIGINT:
         assert listed.get("/arm_trajectory", 0) >= 1
     logs = {p.name: p.read_text(errors="replace") for p in tmp_path.glob("*_logs/*.log")}

@@ -284,6 +284,237 @@ def footprints_collide(
     return out
 
 
+# --- the general method's platform pass (general.step_platforms) ----------------------
+@_jit
+def step_platforms(
+    start: np.ndarray, heading: np.ndarray, ee_xy: np.ndarray, reach: np.ndarray,
+    obstacles: Obstacles, half_length: float, half_width: float, margin: float,
+    half_diagonal: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Platform positions (P, S, 2), stepped (P, S) and footprint hits (P, S) of a population.
+
+    start: (2,) m; heading, reach: (P, S) rad, m; ee_xy: (S, 2) m. Each step goes along the
+    mean heading of its two samples to the root of ``|P + d u - E| = rho`` nearest to P
+    (inverse_kinematics.track_platform, the same arithmetic). Sample k's footprint is tested
+    grown by ``margin`` plus half the largest ``|dP| + half_diagonal |d heading|`` of its two
+    neighbouring steps: every point of the footprint moving between two samples stays within
+    that distance of its place at one of them (to second order in the step).
+    """
+    pop, count = heading.shape
+    positions = np.empty((pop, count, 2))
+    stepped = np.ones((pop, count), dtype=np.bool_)
+    hits = np.zeros((pop, count), dtype=np.bool_)
+    motion = np.zeros(count)
+    edges, scale = obstacles.edges, obstacles.scale
+    for p in range(pop):
+        px, py = start[0], start[1]
+        positions[p, 0, 0], positions[p, 0, 1] = px, py
+        for k in range(1, count):
+            mid = 0.5 * (heading[p, k - 1] + heading[p, k])
+            ux, uy = math.cos(mid), math.sin(mid)
+            ox, oy = px - ee_xy[k, 0], py - ee_xy[k, 1]
+            b = ux * ox + uy * oy
+            c = ox * ox + oy * oy - reach[p, k] * reach[p, k]
+            disc = b * b - c
+            if disc < 0.0:
+                stepped[p, k] = False
+                disc = 0.0
+            big = -(b + math.copysign(math.sqrt(disc), b if b != 0.0 else 1.0))
+            step = c / big if big != 0.0 else 0.0
+            px, py = px + step * ux, py + step * uy
+            positions[p, k, 0], positions[p, k, 1] = px, py
+            motion[k] = abs(step) + half_diagonal * abs(heading[p, k] - heading[p, k - 1])
+        if edges.shape[0] == 0:
+            continue
+        for k in range(count):
+            sweep = motion[k]
+            if k + 1 < count and motion[k + 1] > sweep:
+                sweep = motion[k + 1]
+            grow = margin + 0.5 * sweep
+            hits[p, k] = _footprint_hits(
+                positions[p, k, 0], positions[p, k, 1], heading[p, k], half_length + grow,
+                half_width + grow, edges, scale,
+            )  # fmt: skip
+    return positions, stepped, hits
+
+
+@_jit
+def general_population(
+    k: Constants, times: np.ndarray, ee_pos: np.ndarray, ee_vel: np.ndarray,
+    ee_acc: np.ndarray, heading_start: np.ndarray, shoulder_start: np.ndarray,
+    basis: np.ndarray, x: np.ndarray, half_diagonal: float, bound_scale: float,
+    via_z: np.ndarray, via_basis: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """general.GeneralMotion.rollout's figures, one individual at a time: the same arithmetic.
+
+    times: (S,) the sample grid (s); ee_pos, ee_vel, ee_acc: (S, 3) the path there;
+    heading_start, shoulder_start: (3,) value, rate, acceleration at t = 0; basis: (3, K, S)
+    the shape bumps and their two derivatives; x: (P, 2 + 2K) genes; via_z: (N,) the path's
+    height at the via-points k.via_times, via_basis: (K, N) the bumps there. Returns cost
+    (P,) (inf where invalid), valid, violation, total torque and the sum of w over the
+    via-points (P,).
+    """
+    pop, count = x.shape[0], times.shape[0]
+    terms = basis.shape[1]
+    l4, l5, l6, branch = k.l4, k.l5, k.l6, k.branch
+    cost = np.empty(pop)
+    valid = np.empty(pop, dtype=np.bool_)
+    violation = np.empty(pop)
+    total = np.empty(pop)
+    w_sum = np.empty(pop)
+    coeffs = np.empty(6)
+    th = np.empty((3, count))
+    sh = np.empty((3, count))
+    el = np.empty((3, count))
+    rho = np.empty((3, count))
+    elbow_ok = np.empty(count, dtype=np.bool_)
+    heading = np.empty((1, count))
+    reach = np.empty((1, count))
+    q, qd, qdd, tau = np.empty(6), np.empty(6), np.empty(6), np.empty(5)
+    for p in range(pop):
+        for joint in range(2):
+            start = heading_start if joint == 0 else shoulder_start
+            out = th if joint == 0 else sh
+            _quintic(start[0], x[p, joint], k.duration, start[2], 0.0, start[1], coeffs)
+            first = 2 + joint * terms
+            for i in range(count):
+                a, b, c = _quintic_at(coeffs, times[i])
+                for j in range(terms):
+                    amplitude = x[p, first + j]
+                    a += amplitude * basis[0, j, i]
+                    b += amplitude * basis[1, j, i]
+                    c += amplitude * basis[2, j, i]
+                out[0, i], out[1, i], out[2, i] = a, b, c
+        w_via = 0.0  # the paper's figure: w at the via-points (shoulder and elbow only)
+        for i in range(k.via_times.shape[0]):
+            th5, _, _ = _quintic_at(coeffs, k.via_times[i])
+            for j in range(terms):
+                th5 += x[p, 2 + terms + j] * via_basis[j, i]
+            sine = min(max((via_z[i] - l4 - l5 * math.sin(th5)) / l6, -1.0), 1.0)
+            forearm = math.asin(sine) if branch > 0 else math.pi - math.asin(sine)
+            elbow = _wrap(forearm - th5)
+            reach_via = l5 * math.cos(th5) + l6 * math.cos(th5 + elbow)
+            w_via += abs(l5 * l6 * math.sin(elbow) * reach_via)
+        w_sum[p] = w_via
+        for i in range(count):
+            # elbow_from_height (eq 45) and reach_profile
+            th5, th5_d, th5_dd = sh[0, i], sh[1, i], sh[2, i]
+            z, z_d, z_dd = ee_pos[i, 2], ee_vel[i, 2], ee_acc[i, 2]
+            c5, s5 = math.cos(th5), math.sin(th5)
+            sine = (z - l4 - l5 * s5) / l6
+            sine_d = (z_d - l5 * c5 * th5_d) / l6
+            sine_dd = (z_dd - l5 * (c5 * th5_dd - s5 * (th5_d * th5_d))) / l6
+            clipped = min(max(sine, -1.0), 1.0)
+            cosine = branch * math.sqrt(1.0 - clipped * clipped)
+            elbow_ok[i] = abs(sine) <= 1.0 and abs(cosine) >= MIN_FOREARM_COSINE
+            safe_cosine = cosine if elbow_ok[i] else 1.0
+            forearm = math.asin(clipped) if branch > 0 else math.pi - math.asin(clipped)
+            forearm_d = sine_d / safe_cosine
+            forearm_dd = (sine_dd + clipped * (forearm_d * forearm_d)) / safe_cosine
+            el[0, i] = _wrap(forearm - th5)
+            el[1, i], el[2, i] = forearm_d - th5_d, forearm_dd - th5_dd
+            th56, th56_d, th56_dd = th5 + el[0, i], th5_d + el[1, i], th5_dd + el[2, i]
+            c56, s56 = math.cos(th56), math.sin(th56)
+            rho[0, i] = l5 * c5 + l6 * c56
+            rho[1, i] = -l5 * s5 * th5_d - l6 * s56 * th56_d
+            rho[2, i] = -l5 * (c5 * (th5_d * th5_d) + s5 * th5_dd) - l6 * (
+                c56 * (th56_d * th56_d) + s56 * th56_dd
+            )
+            heading[0, i], reach[0, i] = th[0, i], rho[0, i]
+        platform, stepped, hits = step_platforms(
+            k.start_xy, heading, ee_pos[:, :2], reach, k.obstacles, k.half_length,
+            k.half_width, k.margin, half_diagonal,
+        )  # fmt: skip
+        bad_total = 0.0
+        effort_total = 0.0
+        deficit_total = 0.0
+        previous_effort = 0.0
+        previous_deficit = 0.0
+        for i in range(count):
+            t_h, t_hd, t_hdd = th[0, i], th[1, i], th[2, i]
+            r, r_d, r_dd = rho[0, i], rho[1, i], rho[2, i]
+            # platform_speed (eq 46)
+            px, py = platform[0, i, 0], platform[0, i, 1]
+            ex, ey = ee_pos[i, 0], ee_pos[i, 1]
+            evx, evy = ee_vel[i, 0], ee_vel[i, 1]
+            eax, eay = ee_acc[i, 0], ee_acc[i, 1]
+            dx, dy = px - ex, py - ey
+            ux, uy = math.cos(t_h), math.sin(t_h)
+            along = dx * ux + dy * uy
+            across = -dx * uy + dy * ux
+            speed_ok = abs(along) >= MIN_ALONG_HEADING_COSINE * max(r, MIN_REACH)
+            safe_along = along if speed_ok else 1.0
+            v = (r * r_d + dx * evx + dy * evy) / safe_along
+            ddx, ddy = v * ux - evx, v * uy - evy
+            v_d = (
+                r_d * r_d + r * r_dd - (ddx * ddx + ddy * ddy) - v * t_hd * across
+                + dx * eax + dy * eay
+            ) / safe_along  # fmt: skip
+            pvx, pvy = v * ux, v * uy
+            turn = v * t_hd
+            pax, pay = v_d * ux + turn * -uy, v_d * uy + turn * ux
+            # yaw_profile
+            d0, d1 = ex - px, ey - py
+            dv0, dv1 = evx - pvx, evy - pvy
+            da0, da1 = eax - pax, eay - pay
+            norm2 = d0 * d0 + d1 * d1
+            cross = d0 * dv1 - d1 * dv0
+            cross_d = d0 * da1 - d1 * da0
+            norm2_d = 2 * (d0 * dv0 + d1 * dv1)
+            yaw = _wrap(math.atan2(d1, d0) - t_h)
+            yaw_d = cross / norm2 - t_hd
+            yaw_dd = (cross_d * norm2 - cross * norm2_d) / (norm2 * norm2) - t_hdd
+            q[0], q[1], q[2], q[3], q[4], q[5] = px, py, t_h, yaw, sh[0, i], el[0, i]
+            qd[0], qd[1], qd[2], qd[3], qd[4], qd[5] = pvx, pvy, t_hd, yaw_d, sh[1, i], el[1, i]
+            qdd[0], qdd[1], qdd[2] = pax, pay, t_hdd
+            qdd[3], qdd[4], qdd[5] = yaw_dd, sh[2, i], el[2, i]
+            phi = yaw + t_h
+            c6, s6 = math.cos(el[0, i]), math.sin(el[0, i])
+            c5, s5 = math.cos(sh[0, i]), math.sin(sh[0, i])
+            _actuator_torques(k, qd, qdd, ux, uy, math.cos(phi), math.sin(phi), c5, s5, c6, s6, tau)
+            finite = True
+            for m in range(6):
+                finite = finite and math.isfinite(q[m]) and math.isfinite(qd[m])
+                finite = finite and math.isfinite(qdd[m])
+            for m in range(5):
+                finite = finite and math.isfinite(tau[m])
+            bad = 0.0
+            bad += 0.0 if elbow_ok[i] else 1.0
+            bad += 0.0 if stepped[0, i] else 1.0
+            bad += 0.0 if speed_ok else 1.0
+            bad += 1.0 if hits[0, i] else 0.0
+            if finite:
+                excess = 0.0
+                for m in range(3):
+                    excess += max(k.bounds[m, 0] - q[3 + m], 0.0)
+                    excess += max(q[3 + m] - k.bounds[m, 1], 0.0)
+                torque_excess = 0.0
+                for m in range(5):
+                    limit = k.torque_limits[m]
+                    torque_excess += max(abs(tau[m]) - limit, 0.0) / limit
+                bad += excess / bound_scale + torque_excess
+            else:
+                bad += 10.0
+            bad_total += bad
+            effort = 0.0
+            for m in range(5):
+                effort += tau[m] * tau[m]
+            w = abs(l5 * l6 * math.sin(el[0, i]) * r)
+            deficit = k.max_manipulability - w
+            if i > 0:
+                h = times[i] - times[i - 1]
+                effort_total += h * (effort + previous_effort) / 2.0
+                deficit_total += h * (deficit + previous_deficit) / 2.0
+            previous_effort, previous_deficit = effort, deficit
+        c = k.eps * effort_total + k.lam * deficit_total
+        ok = bad_total == 0.0 and math.isfinite(c)
+        valid[p] = ok
+        violation[p] = bad_total if math.isfinite(bad_total) else 1e9
+        cost[p] = c if ok else math.inf
+        total[p] = effort_total
+    return cost, valid, violation, total, w_sum
+
+
 # --- one via-point (problem._via_point) -------------------------------------------------
 @_jit(inline=True)
 def _via_point(
@@ -712,6 +943,12 @@ def warm_up() -> None:
     evaluate_population(k, x)
     via_rollout(k, x)
     footprints_collide(np.zeros((1, 2)), np.zeros(1), 0.7, 0.5, edges)
+    general_population(
+        k, times, ee, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3), np.array([0.5, 0, 0]),
+        np.zeros((3, 1, 3)), np.zeros((1, 4)), 0.86, 0.1, ee[:, 2], np.zeros((1, 3)),
+    )  # fmt: skip
+    step_platforms(np.zeros(2), np.zeros((1, 3)), ee[:, :2], np.ones((1, 3)), edges, 0.7, 0.5,
+                   0.05, 0.86)  # fmt: skip
     actuator_torques(k, np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 6)))
     generalized_forces(k, np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 6)))
 
@@ -725,9 +962,11 @@ __all__ = [
     "draw_multiples",
     "evaluate_population",
     "footprints_collide",
+    "general_population",
     "generalized_forces",
     "individual_key",
     "obstacle_edges",
+    "step_platforms",
     "via_rollout",
     "warm_up",
 ]

@@ -25,6 +25,7 @@ import numpy as np
 from mobman_ros.core import kernels
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import CollisionError, UnreachableError
+from mobman_ros.core.general import GeneralMotion, gene_names
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.inverse_kinematics import (
     MIN_ALONG_HEADING_COSINE,
@@ -121,6 +122,15 @@ class PlanningProblem:
         )
         self._torque_limits = np.asarray(self.robot.torque_limits)
         self._arm_limits = self.robot.arm_joint_limits
+        self.general: GeneralMotion | None = None
+        if scenario.method == "general":
+            self.general = GeneralMotion(self, times)
+            self.lower, self.upper = self.general.lower, self.general.upper
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the genes, in order: eq 40's four for "paper", the general genome else."""
+        return PARAMETER_NAMES if self.general is None else gene_names(self.general.terms)
 
     def _check_height_reach(self, heights: np.ndarray) -> None:
         """UnreachableError when the path leaves the arm's vertical range anywhere:
@@ -164,6 +174,8 @@ class PlanningProblem:
     def evaluate(self, x: np.ndarray) -> ProblemEvaluation:
         """Cost (eq 21), feasibility and torque flags of a population x (P, 4)."""
         x = np.atleast_2d(np.asarray(x, dtype=float))
+        if self.general is not None:
+            return self._evaluate_general(x)
         if kernels.ENABLED and _kernel_shaped(x):
             return self._evaluate_compiled(x)
         heading, shoulder, platform, valid, repaired = self._via_rollout(x)
@@ -195,6 +207,8 @@ class PlanningProblem:
         """
         x = np.asarray(x, dtype=float).reshape(1, -1)
         times = np.asarray(times, dtype=float)
+        if self.general is not None:
+            return self._sample_general(x, times)
         heading_via, shoulder_via, _, _, _ = self._via_rollout(x)
         heading, shoulder = self._encoded(x, times, heading_via, shoulder_via)
         ee = self.path.sample(times)
@@ -217,6 +231,29 @@ class PlanningProblem:
         )
 
     # -- internals -------------------------------------------------------------------
+    def _evaluate_general(self, x: np.ndarray) -> ProblemEvaluation:
+        """The general method's evaluation: the sampled motion's cost and violations."""
+        cost, valid, violation, total_torque, w_sum = self.general.figures(x)
+        return ProblemEvaluation(
+            cost=cost,
+            valid=valid,
+            torque_ok=valid.copy(),  # torque bounds are hard: a violator is invalid
+            total_torque=total_torque,
+            manipulability_sum=w_sum,
+            repaired=np.zeros(x.shape[0], dtype=np.int64),
+            violation=violation,
+        )
+
+    def _sample_general(self, x: np.ndarray, times: np.ndarray) -> WholeBodyMotion:
+        """The general method's motion at ``times``: the evaluated one on the sample grid."""
+        general = self.general
+        if times.shape != general.times.shape or np.any(times != general.times):
+            general = GeneralMotion(self, times, general.terms)
+        m = general.rollout(x)
+        return WholeBodyMotion(
+            times, m.q[0], m.qd[0], m.qdd[0], m.tau[0], general.ee[0], m.sample_ok[0]
+        )
+
     def _evaluate_compiled(self, x: np.ndarray) -> ProblemEvaluation:
         """:meth:`evaluate` by :func:`kernels.evaluate_population` (same results to rounding)."""
         cost, valid, torque_ok, total_torque, w_sum, repaired = kernels.evaluate_population(

@@ -33,12 +33,16 @@ class Evaluation:
 
     ``cost: (P,)`` float, eq 21's f (lower is better), may be nan/inf where not valid;
     ``valid: (P,)`` bool, kinematically feasible (bounds, no slip, no collision);
-    ``torque_ok: (P,)`` bool, the torque bounds of eq 19 hold.
+    ``torque_ok: (P,)`` bool, the torque bounds of eq 19 hold;
+    ``violation: (P,)`` float >= 0 or None, how far an invalid individual is from
+    feasibility (0 for a valid one); optimizers that can use it rank invalid individuals
+    by it (below every valid one) instead of discarding them alike.
     """
 
     cost: np.ndarray
     valid: np.ndarray
     torque_ok: np.ndarray
+    violation: np.ndarray | None = field(default=None, kw_only=True)
 
 
 class Objective(Protocol):
@@ -251,7 +255,14 @@ def checked_evaluation(evaluation: Evaluation, count: int) -> Evaluation:
             raise ScenarioError(
                 f"objective returned {name} of shape {value.shape}, expected ({count},)"
             )
-    return Evaluation(cost=cost, valid=valid, torque_ok=torque_ok)
+    violation = getattr(evaluation, "violation", None)
+    if violation is not None:
+        violation = np.asarray(violation, dtype=float)
+        if violation.shape != (count,):
+            raise ScenarioError(
+                f"objective returned violation of shape {violation.shape}, expected ({count},)"
+            )
+    return Evaluation(cost=cost, valid=valid, torque_ok=torque_ok, violation=violation)
 
 
 def archive_result(

@@ -156,17 +156,39 @@ def encode(
 def fitness(evaluation: Evaluation, penalty_fraction: float) -> np.ndarray:
     """Eq 42: ``F = f_max - f - f_p`` per individual ``(P,)``; 0 for invalid ones.
 
+    When the evaluation grades invalid individuals (``violation``, the general method), an
+    invalid one gets ``F = F_min / 2 / (1 + violation)`` instead, ``F_min`` the least valid
+    F (``1 / (1 + violation)`` when none is valid): below every valid individual, higher the
+    closer it is to feasibility, so selection leads the population back to feasibility.
+
     ``f_max`` is :func:`cost_ceiling` of this population's valid costs (a little above
     the largest, so every valid ``F > 0``); ``f_p = penalty_fraction * f_max`` where a
     torque bound breaks, else 0.
     """
     valid = usable(evaluation)
     f_max = cost_ceiling(evaluation.cost, valid, penalty_fraction)
+    graded = _graded_invalid(evaluation, valid)
     if math.isnan(f_max):
-        return np.zeros(valid.shape)
+        return graded
     penalty = np.where(np.asarray(evaluation.torque_ok, dtype=bool), 0.0, penalty_fraction * f_max)
     cost = np.where(valid, evaluation.cost, 0.0)
-    return np.where(valid, f_max - cost - penalty, 0.0)
+    raw = np.where(valid, f_max - cost - penalty, 0.0)
+    if graded.any():
+        # invalid individuals graded by their violation, all below the least valid F
+        floor = 0.5 * float(raw[valid].min())
+        raw = np.where(valid, raw, floor * graded)
+    return raw
+
+
+def _graded_invalid(evaluation: Evaluation, valid: np.ndarray) -> np.ndarray:
+    """``1 / (1 + violation)`` for the invalid individuals of an evaluation that grades them
+    (``Evaluation.violation``), 0 elsewhere; all zeros when it does not (the paper's rule)."""
+    violation = getattr(evaluation, "violation", None)
+    if violation is None:
+        return np.zeros(valid.shape)
+    violation = np.asarray(violation, dtype=float)
+    ok = ~valid & np.isfinite(violation)
+    return np.where(ok, 1.0 / (1.0 + np.where(ok, violation, 0.0)), 0.0)
 
 
 def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:

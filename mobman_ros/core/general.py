@@ -1,0 +1,324 @@
+"""The general planning method: free goals and interior shape terms, scored on the plan's grid.
+
+The paper's genome (eq 40) holds the four boundary accelerations of heading theta3 and
+shoulder theta5 with fixed goals; it cannot shape the heading along a curved path and it is
+ranked on the 20 via-points while the plan is published at ``output_dt``. The general method
+(``Scenario.method == "general"``, the default) changes the parameterisation and the grid,
+and keeps the model, the dynamics, eq 21 and every MODEL.md invariant:
+
+- **Genes** ``x = [heading_goal, shoulder_goal, heading_1..K, shoulder_1..K]`` (rad). Each
+  encoded joint is a *base quintic* (eqs 29-39) from the start state (value, rate and
+  acceleration at t = 0: zeros at rest, the running plan's in a handover) to the free goal
+  value at T with zero rate and acceleration, plus K interior *shape bumps*
+  ``a_k phi((t - c_k) / w)``, ``phi(s) = (1 - s^2)^5`` on ``|s| < 1`` (C4: value and four
+  derivatives vanish at the support's ends), centres ``c_k = (k + 1) T / (K + 1)``, half
+  width ``w = T / (K + 1)``; the first and last bump end exactly at 0 and T, so the start
+  state and the rest at the end are untouched. The heading goal's box is the automatic goal
+  (direction of travel, or ``goal.heading`` when given) +- ``GOAL_HEADING_SPAN``; the
+  shoulder goal's box is the shoulder's joint bounds.
+- **Grid.** Every individual is evaluated on the published sample times (every
+  ``output_dt``): the platform steps along its heading sample to sample exactly as the
+  published plan does, so the published plan *is* the evaluated motion and its cost (eq 21,
+  trapezoid rule over the published samples) is the optimiser's.
+- **Feasibility inside the search.** Joint bounds, torque bounds (hard), eq-45 reach, the
+  forearm and along-heading conditions, the platform step and collisions of the footprint
+  grown by ``safety_margin`` plus half the largest motion of any footprint point between
+  neighbouring samples (which covers the sweep between samples) are all scored; an
+  infeasible individual is invalid with a graded ``violation`` (sum over samples of the
+  normalised size of every violation) that the GA uses to rank it below every feasible one
+  and towards feasibility. No eq-41 regeneration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mobman_ros.core import kernels
+from mobman_ros.core.dynamics import actuator_torques
+from mobman_ros.core.inverse_kinematics import (
+    elbow_from_height,
+    platform_speed,
+    reach_profile,
+    yaw_profile,
+)
+from mobman_ros.core.kinematics import manipulability_of
+from mobman_ros.core.trajectories import Profile, evaluate_quintic, quintic_coefficients
+
+# Interior shape bumps per encoded joint.
+SHAPE_TERMS = 3
+# Half width of the heading goal's box around the automatic goal, rad.
+GOAL_HEADING_SPAN = 0.5 * np.pi
+# Bounds of the bump amplitudes, rad (heading, shoulder).
+HEADING_SHAPE_SPAN = 1.0
+SHOULDER_SHAPE_SPAN = 0.6
+# Weights of the violation measure: joint-bound excess per 0.1 rad, torque excess per bound.
+BOUND_SCALE = 0.1
+
+
+def gene_names(terms: int = SHAPE_TERMS) -> tuple[str, ...]:
+    """Names of the general genome's genes, in order."""
+    return (
+        "heading_goal",
+        "shoulder_goal",
+        *(f"heading_shape_{k + 1}" for k in range(terms)),
+        *(f"shoulder_shape_{k + 1}" for k in range(terms)),
+    )
+
+
+def shape_basis(duration: float, t: np.ndarray, terms: int = SHAPE_TERMS) -> Profile:
+    """The K shape bumps and their first two derivatives at times t (S,): three (K, S).
+
+    Bump k is ``phi((t - c_k) / w)``, ``phi(s) = (1 - s^2)^5`` for ``|s| < 1`` else 0,
+    ``c_k = (k + 1) T / (K + 1)``, ``w = T / (K + 1)`` (s; rad per unit amplitude).
+    """
+    w = duration / (terms + 1)
+    centres = w * np.arange(1, terms + 1)
+    s = (np.asarray(t, float)[None, :] - centres[:, None]) / w
+    g = np.where(np.abs(s) < 1.0, 1.0 - s * s, 0.0)
+    pos = g**5
+    vel = -10.0 * s * g**4 / w
+    acc = (-10.0 * g**4 + 80.0 * s * s * g**3) / w**2
+    return pos, vel, acc
+
+
+@dataclass
+class SampledMotion:
+    """A population's motion on the sample grid and its figures.
+
+    q, qd, qdd: (P, S, 6); tau: (P, S, 5) N m; cost, total_torque, manipulability_sum,
+    violation: (P,); valid: (P,) no violation at any sample; sample_ok: (P, S).
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    cost: np.ndarray
+    total_torque: np.ndarray
+    manipulability_sum: np.ndarray
+    violation: np.ndarray
+    valid: np.ndarray
+    sample_ok: np.ndarray
+
+
+class GeneralMotion:
+    """The general method's motion model for one problem (see the module docstring).
+
+    problem: the :class:`~mobman_ros.core.problem.PlanningProblem` whose start ``q0``,
+    elbow branch, robot, obstacles and scenario it uses; times: (S,) the sample grid (s).
+    """
+
+    def __init__(self, problem, times: np.ndarray, terms: int = SHAPE_TERMS) -> None:
+        s = problem.scenario
+        self.problem = problem
+        self.robot = problem.robot
+        self.terms = terms
+        self.times = np.asarray(times, float)
+        self.ee = problem.path.sample(self.times)
+        self.via_ee_z = tuple(a[:, 2] for a in problem.via_ee)
+        self.basis = shape_basis(s.duration, self.times, terms)
+        self.via_basis = shape_basis(s.duration, problem.via_times, terms)
+        start = s.start
+        self.start_heading = (float(problem.q0[2]), start.heading_rate, start.heading_acceleration)
+        self.start_shoulder = (
+            float(problem.q0[4]),
+            start.shoulder_rate,
+            start.shoulder_acceleration,
+        )
+        (s_lo, s_hi) = problem.robot.arm_joint_limits[1]
+        centre = problem.goal_heading
+        self.lower = np.array(
+            [
+                centre - GOAL_HEADING_SPAN,
+                s_lo,
+                *([-HEADING_SHAPE_SPAN] * terms),
+                *([-SHOULDER_SHAPE_SPAN] * terms),
+            ]
+        )
+        self.upper = np.array(
+            [
+                centre + GOAL_HEADING_SPAN,
+                s_hi,
+                *([HEADING_SHAPE_SPAN] * terms),
+                *([SHOULDER_SHAPE_SPAN] * terms),
+            ]
+        )
+        self._limits = np.asarray(self.robot.torque_limits, float)
+        self._arm_limits = self.robot.arm_joint_limits
+        r = self.robot
+        self._half_diagonal = 0.5 * float(np.hypot(r.platform_length, r.platform_width))
+        self._edges = kernels.obstacle_edges(problem.obstacles.polygons)
+        self._basis_stack = np.ascontiguousarray(np.stack(self.basis))
+
+    # -- encoded joints ----------------------------------------------------------------
+    def encoded(self, x: np.ndarray, via: bool = False) -> tuple[Profile, Profile]:
+        """Heading and shoulder profiles (P, S) (or at the via-points) of genes x (P, D)."""
+        x = np.atleast_2d(x)
+        T = self.problem.scenario.duration
+        times = self.problem.via_times if via else self.times
+        basis = self.via_basis if via else self.basis
+        out = []
+        for goal, amplitudes, (q0, v0, a0) in (
+            (x[:, 0], x[:, 2 : 2 + self.terms], self.start_heading),
+            (x[:, 1], x[:, 2 + self.terms :], self.start_shoulder),
+        ):
+            coeffs = quintic_coefficients(q0, goal, T, a0, 0.0, v0)
+            base = evaluate_quintic(coeffs[:, None, :], times[None, :])
+            out.append(tuple(b + amplitudes @ phi for b, phi in zip(base, basis, strict=True)))
+        return out[0], out[1]
+
+    # -- the whole evaluation ---------------------------------------------------------
+    def rollout(self, x: np.ndarray) -> SampledMotion:
+        """The motion of a population x (P, D) on the sample grid, with cost and violations."""
+        x = np.atleast_2d(np.asarray(x, float))
+        robot, scenario = self.robot, self.problem.scenario
+        heading, shoulder = self.encoded(x)
+        ee_pos, ee_vel, ee_acc = self.ee
+        z = (ee_pos[:, 2], ee_vel[:, 2], ee_acc[:, 2])
+        elbow, elbow_ok = elbow_from_height(robot, shoulder, z, self.problem.branch)
+        reach = reach_profile(robot, shoulder, elbow)
+        platform, stepped, hits = step_platforms(
+            self.problem.q0[:2],
+            heading[0],
+            ee_pos[:, :2],
+            reach[0],
+            self._edges,
+            0.5 * robot.platform_length,
+            0.5 * robot.platform_width,
+            scenario.safety_margin,
+            self._half_diagonal,
+        )
+        offset = platform - ee_pos[:, :2]
+        v, v_d, speed_ok = platform_speed(offset, heading, reach, ee_vel[:, :2], ee_acc[:, :2])
+        th, th_d, th_dd = heading
+        u = np.stack((np.cos(th), np.sin(th)), axis=-1)
+        n = np.stack((-np.sin(th), np.cos(th)), axis=-1)
+        platform_vel = v[..., None] * u
+        platform_acc = v_d[..., None] * u + (v * th_d)[..., None] * n
+        yaw = yaw_profile(
+            (platform, platform_vel, platform_acc),
+            (ee_pos[:, :2], ee_vel[:, :2], ee_acc[:, :2]),
+            heading,
+        )
+        q = np.stack((platform[..., 0], platform[..., 1], th, yaw[0], shoulder[0], elbow[0]), -1)
+        qd = np.stack(
+            (platform_vel[..., 0], platform_vel[..., 1], th_d, yaw[1], shoulder[1], elbow[1]), -1
+        )
+        qdd = np.stack(
+            (platform_acc[..., 0], platform_acc[..., 1], th_dd, yaw[2], shoulder[2], elbow[2]),
+            -1,
+        )
+        finite = np.all(np.isfinite(q) & np.isfinite(qd) & np.isfinite(qdd), axis=-1)
+        tau = torques(self.problem, q, qd, qdd)
+        finite &= np.all(np.isfinite(tau), axis=-1)
+        lo, hi = self._arm_limits[:, 0], self._arm_limits[:, 1]
+        arm = q[..., 3:]
+        bound_excess = np.sum(np.maximum(lo - arm, 0.0) + np.maximum(arm - hi, 0.0), axis=-1)
+        torque_excess = np.sum(np.maximum(np.abs(tau) - self._limits, 0.0) / self._limits, -1)
+        sample_bad = (
+            (~elbow_ok).astype(float)
+            + (~stepped)
+            + (~speed_ok)
+            + hits
+            + 10.0 * (~finite)
+            + np.where(finite, bound_excess / BOUND_SCALE + torque_excess, 0.0)
+        )
+        sample_ok = sample_bad == 0.0
+        violation = sample_bad.sum(axis=-1)
+        valid = violation == 0.0
+        effort = np.einsum("psk,psk->ps", tau, tau)
+        total_torque = np.trapezoid(effort, self.times, axis=-1)
+        w = manipulability_of(robot, shoulder[0], elbow[0])
+        deficit = np.trapezoid(self.problem.max_manipulability - w, self.times, axis=-1)
+        cost = scenario.eps * total_torque + scenario.lam * deficit
+        valid &= np.isfinite(cost)
+        return SampledMotion(
+            q=q,
+            qd=qd,
+            qdd=qdd,
+            tau=tau,
+            cost=np.where(valid, cost, np.inf),
+            total_torque=total_torque,
+            manipulability_sum=self.via_manipulability(x),
+            violation=np.where(np.isfinite(violation), violation, 1e9),
+            valid=valid,
+            sample_ok=sample_ok,
+        )
+
+    def figures(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``cost, valid, violation, total_torque, manipulability_sum`` (P,) of genes x (P, D):
+        :meth:`rollout`'s figures, by the compiled kernel when enabled (same arithmetic;
+        test/core/test_kernels.py holds the two equal)."""
+        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        if not kernels.ENABLED:
+            m = self.rollout(x)
+            return m.cost, m.valid, m.violation, m.total_torque, m.manipulability_sum
+        from mobman_ros.core.problem import _kernel_constants
+
+        cost, valid, violation, total, w_sum = kernels.general_population(
+            _kernel_constants(self.problem),
+            self.times,
+            *(np.ascontiguousarray(a) for a in self.ee),
+            np.array(self.start_heading, dtype=float),
+            np.array(self.start_shoulder, dtype=float),
+            self._basis_stack,
+            x,
+            self._half_diagonal,
+            BOUND_SCALE,
+            np.ascontiguousarray(self.via_ee_z[0]),
+            np.ascontiguousarray(self.via_basis[0]),
+        )
+        return cost, valid, violation, total, w_sum
+
+    def via_manipulability(self, x: np.ndarray) -> np.ndarray:
+        """Sum of w over the N via-points (the paper's figure), (P,): w needs only the
+        shoulder and the elbow, which follow from the shoulder and the path's height."""
+        _, shoulder = self.encoded(x, via=True)
+        elbow, _ = elbow_from_height(self.robot, shoulder, self.via_ee_z, self.problem.branch)
+        return manipulability_of(self.robot, shoulder[0], elbow[0]).sum(axis=-1)
+
+
+def torques(problem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """Actuator torques (..., 5) N m of states (..., 6): the compiled kernel when enabled."""
+    if not kernels.ENABLED:
+        return actuator_torques(problem.robot, q, qd, qdd)
+    from mobman_ros.core.problem import _kernel_constants
+
+    shape = q.shape[:-1]
+    flat = [np.ascontiguousarray(a.reshape(-1, 6)) for a in (q, qd, qdd)]
+    return kernels.actuator_torques(_kernel_constants(problem), *flat).reshape(shape + (5,))
+
+
+def step_platforms(
+    start: np.ndarray,
+    heading: np.ndarray,
+    ee_xy: np.ndarray,
+    reach: np.ndarray,
+    edges: kernels.Obstacles,
+    half_length: float,
+    half_width: float,
+    margin: float,
+    half_diagonal: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Platform positions of a population along the sample grid, and collisions.
+
+    start: (2,) m; heading, reach: (P, S) rad, m; ee_xy: (S, 2) m. Each step goes along the
+    mean heading of its two samples to the root of ``|P + d u - E| = rho`` nearest to P
+    (as :func:`~mobman_ros.core.inverse_kinematics.track_platform`). Sample k's footprint
+    is tested grown by ``margin`` plus half the largest distance any footprint point moves
+    to a neighbouring sample (``|dP| + half_diagonal |d theta|``), so the footprint swept
+    between samples is covered. Returns positions (P, S, 2), stepped (P, S) and hits (P, S).
+    """
+    return kernels.step_platforms(
+        np.ascontiguousarray(start, dtype=float),
+        np.ascontiguousarray(heading, dtype=float),
+        np.ascontiguousarray(ee_xy, dtype=float),
+        np.ascontiguousarray(reach, dtype=float),
+        edges,
+        half_length,
+        half_width,
+        margin,
+        half_diagonal,
+    )

@@ -272,6 +272,66 @@ class GeneralMotion:
         )
         return cost, valid, violation, total, w_sum
 
+    def explain(self, x: np.ndarray, limit: int = 3) -> list[str]:
+        """What keeps genes x (D,) from being feasible, worst first, in a user's terms:
+        each broken condition with its size, its first time and how long it lasts."""
+        m = self.rollout(np.atleast_2d(x)[:1])
+        t = self.times
+        robot = self.robot
+        q, tau = m.q[0], m.tau[0]
+        found: list[tuple[float, str]] = []
+
+        def span(mask: np.ndarray) -> str:
+            where = t[mask]
+            return f"from t = {where[0]:.2f} s for {mask.sum()} of {t.size} samples"
+
+        names = ("right wheel", "left wheel", "arm yaw", "shoulder", "elbow")
+        for j, name in enumerate(names):
+            limit_j = robot.torque_limits[j]
+            over = np.abs(tau[:, j]) > limit_j
+            if over.any():
+                peak = float(np.abs(tau[:, j]).max())
+                found.append(
+                    (
+                        over.sum() * peak / limit_j,
+                        f"{name} torque {peak:.1f} N m against its {limit_j:g} N m bound "
+                        f"{span(over)}",
+                    )
+                )
+        for j, name in enumerate(("arm yaw", "shoulder", "elbow")):
+            lo, hi = self._arm_limits[j]
+            value = q[:, 3 + j]
+            over = (value < lo) | (value > hi)
+            if over.any():
+                excess = float(np.max(np.maximum(lo - value, value - hi)))
+                found.append(
+                    (
+                        over.sum() * (1 + excess),
+                        f"{name} beyond its bounds [{lo:.2f}, {hi:.2f}] rad by {excess:.2f} rad "
+                        f"{span(over)}",
+                    )
+                )
+        heading, shoulder = self.encoded(np.atleast_2d(x)[:1])
+        ee_pos, ee_vel, ee_acc = self.ee
+        z = (ee_pos[:, 2], ee_vel[:, 2], ee_acc[:, 2])
+        _, elbow_ok = elbow_from_height(robot, shoulder, z, self.problem.branch)
+        if (~elbow_ok[0]).any():
+            bad = ~elbow_ok[0]
+            found.append(
+                (bad.sum(), f"the path's height is out of the arm's reach (eq 45) {span(bad)}")
+            )
+        rest = ~m.sample_ok[0] & elbow_ok[0]
+        if not found and rest.any():
+            found.append(
+                (
+                    rest.sum(),
+                    "the platform cannot follow along its heading (a sideways step, the arm "
+                    f"across the heading or the footprint on an obstacle) {span(rest)}",
+                )
+            )
+        found.sort(key=lambda item: -item[0])
+        return [text for _, text in found[:limit]]
+
     def via_manipulability(self, x: np.ndarray) -> np.ndarray:
         """Sum of w over the N via-points (the paper's figure), (P,): w needs only the
         shoulder and the elbow, which follow from the shoulder and the path's height."""

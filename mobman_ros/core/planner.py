@@ -1,8 +1,11 @@
 """Plan a scenario: optimizer over the problem, then a finely sampled, checked plan.
 
-The optimizer ranks individuals on the via-points (the paper's method). The best
-candidates are then sampled every ``output_dt`` and checked against every MODEL.md
-invariant; the first that passes becomes the plan, so a published plan is always valid.
+Method "paper": the optimizer ranks individuals on the via-points (the paper's method).
+Method "general": it ranks them on the published sample grid with every publication gate
+scored inside the search (:mod:`mobman_ros.core.general`), so the sampled plan is the
+optimised motion and its cost the optimiser's. Either way the best candidates are then
+sampled every ``output_dt`` and checked against every MODEL.md invariant; the first that
+passes becomes the plan, so a published plan is always valid.
 """
 
 from __future__ import annotations
@@ -28,13 +31,16 @@ class PlanResult:
     """Outcome of one planning request.
 
     plan: the checked plan, or None when no candidate passed (``message`` says why);
-    wall_time_s: optimizer plus sampling time.
+    wall_time_s: optimizer plus sampling time; rejected: how many of the optimizer's
+    candidates the publication check rejected before the published one (0: its best was
+    published).
     """
 
     plan: Plan | None
     message: str
     optimizer: OptimizerResult
     wall_time_s: float
+    rejected: int = 0
 
     @property
     def feasible(self) -> bool:
@@ -145,13 +151,21 @@ def plan_scenario(
         plan = build_plan(problem, candidate, result.history)
         problems = publication_problems(problem, plan)
         if not problems:
-            return PlanResult(plan, "ok", result, time.perf_counter() - started)
+            return PlanResult(
+                plan, "ok", result, time.perf_counter() - started, rejected=len(reasons)
+            )
         reasons.append("; ".join(problems))
     if not result.candidates:
         message = (
             f"no feasible motion found in {result.evaluations} evaluations: every individual "
             "broke a joint bound, needed a sideways step or collided"
         )
+        violation, closest = problem.closest
+        if problem.general is not None and closest is not None:
+            message = (
+                f"no feasible motion found in {result.evaluations} evaluations; the closest "
+                "one breaks: " + "; ".join(problem.general.explain(closest))
+            )
     else:
         message = f"no candidate passed the sampled checks (first: {reasons[0]})"
-    return PlanResult(None, message, result, time.perf_counter() - started)
+    return PlanResult(None, message, result, time.perf_counter() - started, rejected=len(reasons))

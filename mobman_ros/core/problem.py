@@ -123,6 +123,8 @@ class PlanningProblem:
         self._torque_limits = np.asarray(self.robot.torque_limits)
         self._arm_limits = self.robot.arm_joint_limits
         self.general: GeneralMotion | None = None
+        # the least-violating individual evaluated so far (general method): (violation, x)
+        self.closest: tuple[float, np.ndarray | None] = (np.inf, None)
         if scenario.method == "general":
             self.general = GeneralMotion(self, times)
             self.lower, self.upper = self.general.lower, self.general.upper
@@ -233,7 +235,13 @@ class PlanningProblem:
     # -- internals -------------------------------------------------------------------
     def _evaluate_general(self, x: np.ndarray) -> ProblemEvaluation:
         """The general method's evaluation: the sampled motion's cost and violations."""
-        cost, valid, violation, total_torque, w_sum = self.general.figures(x)
+        # a GA population repeats individuals (selection copies): evaluate each one once
+        unique, inverse = np.unique(x, axis=0, return_inverse=True)
+        figures = self.general.figures(unique)
+        cost, valid, violation, total_torque, w_sum = (a[inverse.ravel()] for a in figures)
+        if violation.size and violation.min() < self.closest[0]:
+            k = int(np.argmin(violation))
+            self.closest = (float(violation[k]), x[k].copy())
         return ProblemEvaluation(
             cost=cost,
             valid=valid,

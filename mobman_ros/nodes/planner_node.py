@@ -406,9 +406,10 @@ class PlannerNode(Node):
             if busy:
                 handover = now + int(handover_delay * NS)
                 q, qd, wheels = self._timeline.state(handover)
+                qdd = self._timeline.acceleration(handover)
             robot = None if busy else self._fresh_robot_state(now, settings.state_timeout)
         if busy:
-            scenario = scenario_from_state(template, q, path.waypoints, path.times, qd=qd)
+            scenario = scenario_from_state(template, q, path.waypoints, path.times, qd=qd, qdd=qdd)
             return StartChoice(scenario, wheels, handover, "handover")
         if robot is not None:
             q, wheels = robot

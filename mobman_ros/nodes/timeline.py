@@ -80,3 +80,10 @@ class PlanTimeline:
         if record is None:
             raise LookupError("no plan has been published")
         return record.state(time_ns)
+
+    def acceleration(self, time_ns: int) -> np.ndarray:
+        """``qdd`` (6,) of the robot at ``time_ns`` per the plans (a handover starts from it)."""
+        record = self.active(time_ns)
+        if record is None:
+            raise LookupError("no plan has been published")
+        return state_at(record.plan, (time_ns - record.stamp_ns) / NS)[2]

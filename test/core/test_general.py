@@ -1,0 +1,157 @@
+"""The general method: what is optimised is what is published, and handovers continue.
+
+The general method (core/general.py) evaluates every individual on the published sample
+grid with every publication gate scored inside the search. These tests hold: the
+published plan's cost equals the optimiser's and eq 21 over the published samples; the
+compiled kernel equals the numpy rollout; the shape bumps leave the start state and the
+rest at the end untouched; a handover continues the running plan in q, qd and the encoded
+joints' qdd; the violation grades infeasibility and the GA ranks by it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mobman_ros.core import kernels
+from mobman_ros.core.general import shape_basis
+from mobman_ros.core.handover import ee_acceleration, scenario_from_state, state_at
+from mobman_ros.core.invariants import plan_violations
+from mobman_ros.core.kinematics import ee_velocity, manipulability
+from mobman_ros.core.optimizers.base import Evaluation
+from mobman_ros.core.optimizers.genetic import fitness
+from mobman_ros.core.planner import plan_scenario
+from mobman_ros.core.problem import PlanningProblem
+from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.scenario import load_scenario
+
+
+@pytest.fixture(scope="module", params=["paper_mixed", "paper_obstacle"])
+def scenario(request):
+    paper = load_scenario(f"config/scenarios/{request.param}.yaml")
+    return paper.with_changes(method="general")
+
+
+@pytest.fixture(scope="module")
+def planned(scenario):
+    problem = PlanningProblem(scenario)
+    result = plan_scenario(scenario, problem=problem)
+    assert result.feasible, result.message
+    return problem, result
+
+
+def _eq21(problem, plan):
+    s = problem.scenario
+    effort = np.einsum("sk,sk->s", plan.tau, plan.tau)
+    w = manipulability(problem.robot, plan.q)
+    return s.eps * np.trapezoid(effort, plan.t) + s.lam * np.trapezoid(
+        problem.max_manipulability - w, plan.t
+    )
+
+
+def test_published_cost_is_the_optimisers_and_eq_21_over_the_published_samples(planned):
+    problem, result = planned
+    plan = result.plan
+    assert result.rejected == 0  # the search's best was published
+    assert plan.metrics["cost"] == pytest.approx(result.optimizer.best.cost, rel=1e-12)
+    assert plan.metrics["cost"] == pytest.approx(_eq21(problem, plan), rel=1e-9)
+    assert plan_violations(plan, problem.robot, problem.q0, problem.obstacles) == []
+
+
+def test_published_cost_never_exceeds_the_historys_best(planned):
+    _, result = planned
+    best = min(r.best_so_far for r in result.optimizer.history if np.isfinite(r.best_so_far))
+    assert result.plan.metrics["cost"] <= best * (1 + 1e-12)
+
+
+def test_the_general_plan_holds_its_torque_bounds_at_every_sample(planned):
+    problem, result = planned
+    assert np.all(np.abs(result.plan.tau) <= np.asarray(problem.robot.torque_limits))
+
+
+@pytest.mark.skipif(not kernels.ENABLED, reason="numba kernels not available")
+def test_the_kernel_equals_the_numpy_rollout(planned):
+    problem, result = planned
+    general = problem.general
+    rng = np.random.default_rng(3)
+    x = rng.uniform(general.lower, general.upper, size=(64, general.lower.size))
+    x[0] = 0.5 * (general.lower + general.upper)
+    x[1:6] = [c.x for c in result.optimizer.candidates[:5]]
+    reference = general.rollout(x)
+    cost, valid, violation, total, w_sum = general.figures(x)
+    assert valid.any() and not valid.all()  # both kinds are compared
+    np.testing.assert_array_equal(valid, reference.valid)
+    np.testing.assert_allclose(cost[valid], reference.cost[valid], rtol=1e-10)
+    assert np.all(np.isinf(cost[~valid]))
+    np.testing.assert_allclose(violation, reference.violation, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(total[valid], reference.total_torque[valid], rtol=1e-10)
+    np.testing.assert_allclose(w_sum, reference.manipulability_sum, rtol=1e-10)
+
+
+def test_violation_is_zero_exactly_for_valid_individuals(scenario):
+    general = PlanningProblem(scenario).general
+    rng = np.random.default_rng(4)
+    x = rng.uniform(general.lower, general.upper, size=(64, general.lower.size))
+    m = general.rollout(x)
+    assert np.all((m.violation == 0) == m.valid)
+    assert np.all(m.violation[~m.valid] > 0)
+
+
+def test_shape_bumps_vanish_with_their_derivatives_at_both_ends():
+    T = 4.0
+    pos, vel, acc = shape_basis(T, np.array([0.0, T]), terms=3)
+    for a in (pos, vel, acc):
+        np.testing.assert_array_equal(a, 0.0)
+    # and they are the derivatives of each other (central differences on a fine grid)
+    t = np.linspace(0.0, T, 4001)
+    pos, vel, acc = shape_basis(T, t, terms=3)
+    np.testing.assert_allclose(np.gradient(pos, t, axis=1), vel, atol=2e-4)
+    np.testing.assert_allclose(np.gradient(vel, t, axis=1), acc, atol=5e-3)
+
+
+def test_graded_fitness_ranks_invalid_below_valid_and_by_violation():
+    evaluation = Evaluation(
+        cost=np.array([10.0, 20.0, np.inf, np.inf]),
+        valid=np.array([True, True, False, False]),
+        torque_ok=np.array([True, True, False, False]),
+        violation=np.array([0.0, 0.0, 1.0, 5.0]),
+    )
+    f = fitness(evaluation, 0.05)
+    assert f[0] > f[1] > f[2] > f[3] > 0
+    plain = Evaluation(cost=evaluation.cost, valid=evaluation.valid, torque_ok=evaluation.torque_ok)
+    assert np.all(fitness(plain, 0.05)[2:] == 0)  # the paper's rule without a violation
+
+
+def test_ee_acceleration_is_the_derivative_of_ee_velocity():
+    robot = RobotParams()
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        q, qd, qdd = rng.normal(size=(3, 6))
+        h = 1e-6
+        ahead = ee_velocity(robot, q + h * qd, qd + h * qdd)
+        behind = ee_velocity(robot, q - h * qd, qd - h * qdd)
+        np.testing.assert_allclose(
+            ee_acceleration(robot, q, qd, qdd), (ahead - behind) / (2 * h), atol=1e-6
+        )
+
+
+@pytest.mark.parametrize("elapsed", [0.7, 1.9, 2.6, 3.4])
+def test_handover_continues_q_qd_and_the_encoded_accelerations(elapsed):
+    template = load_scenario("config/scenarios/paper_mixed.yaml").with_changes(method="general")
+    running = plan_scenario(template).plan
+    q, qd, qdd = state_at(running, elapsed)
+    target = np.array([[-1.5, 1.8, 1.6]])
+    scenario = scenario_from_state(template, q, target, qd=qd, qdd=qdd, duration=4.0)
+    assert scenario.start.heading_acceleration == pytest.approx(qdd[2])
+    assert scenario.start.shoulder_acceleration == pytest.approx(qdd[4])
+    np.testing.assert_allclose(
+        scenario.start_ee_acceleration, ee_acceleration(template.robot, q, qd, qdd), atol=1e-12
+    )
+    result = plan_scenario(scenario)
+    assert result.feasible, result.message
+    plan = result.plan
+    np.testing.assert_allclose(plan.q[0], q, atol=1e-9)
+    np.testing.assert_allclose(plan.qd[0], qd, atol=1e-9)
+    # the encoded joints continue in acceleration; the derived ones follow from the path's
+    # start acceleration (Scenario.start_ee_acceleration, honoured by the C4 path)
+    np.testing.assert_allclose(plan.qdd[0, [2, 4]], qdd[[2, 4]], atol=1e-9)

@@ -1,7 +1,8 @@
 """``python -m bench``: run the benchmark rows, print the table, write the JSON.
 
 Options: ``--quick`` (tiny budgets: checks that the code runs, the figures mean nothing),
-``--rows 1,2,3,4,5``, ``--seeds N`` (row 1 and row 4), ``--output PATH``.
+``--rows 1,2,3,4,5,6``, ``--seeds N`` (row 1 and row 4), ``--requests N`` (row 6, the
+robustness benchmark: 300 generated requests, 12 with ``--quick``), ``--output PATH``.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from bench import dynamics, machine, node, quality, speed  # noqa: E402
+from bench import dynamics, machine, node, quality, robustness, speed  # noqa: E402
 from bench.report import render  # noqa: E402
 from mobman_ros.core.problem import PlanningProblem  # noqa: E402
 
@@ -27,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="tiny budgets (smoke run)")
-    parser.add_argument("--rows", default="1,2,3,4,5", help="comma-separated rows to run")
+    parser.add_argument("--rows", default="1,2,3,4,5,6", help="comma-separated rows to run")
+    parser.add_argument("--requests", type=int, default=None, help="requests for row 6")
     parser.add_argument("--seeds", type=int, default=None, help="seeds for rows 1 and 4")
     parser.add_argument("--output", type=Path, default=ROOT / "runs" / "bench" / "results.json")
     return parser.parse_args(argv)
@@ -71,6 +73,9 @@ def main(argv: list[str] | None = None) -> int:
                 long_budget=300 if quick else 100_000,
                 cache=args.output.parent / "best_known.json",
             )
+        if 6 in rows:
+            count = args.requests or (12 if quick else robustness.COUNT)
+            results["robustness"] = robustness.measure(count)
     if 5 in rows:
         results["node_latency"] = node.measure()
     results["bench_seconds"] = time.perf_counter() - started

@@ -46,6 +46,10 @@ def render(results: dict) -> str:
         lines += _quality(results["quality"])
     if "node_latency" in results:
         lines += _node(results["node_latency"])
+    if "robustness" in results:
+        from bench.robustness import render as robustness_table
+
+        lines += robustness_table(results["robustness"])
     lines.append(f"Bench wall time: {results['bench_seconds']:.0f} s.")
     return "\n".join(lines)
 

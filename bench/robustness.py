@@ -15,9 +15,10 @@ sequence per request index so a request does not depend on how many came before)
   with one waypoint it is the path's end, L away). The rest is a random walk of equal
   segments in the ground plane, the first one in a uniform direction, each next one
   turning by up to +-60 degrees, with the height moving by up to +-0.3 m per segment and
-  kept in [0.6, 1.9] m. Timed (half of the requests): stamps by chord length at a speed
-  uniform in [0.4, 1.0] m/s (the first stamp 0); untimed: duration L / speed, at least
-  2 s. The handover's ``scenario_from_state`` joins the path to the end effector exactly
+  kept in [0.6, 1.9] m. Duration: L / speed, speed uniform in [0.4, 1.0] m/s, at least
+  ``MIN_DURATION`` (2 s). Timed (half of the requests): stamps by chord length (the first
+  0), scaled so that with the join the planner prefixes the whole path takes about that
+  duration; untimed: the request's duration is that. The ``scenario_from_state`` joins the path to the end effector exactly
   as the planner node does.
 - *Obstacles.* 0 to 3 (uniform) rectangles 0.3 to 1.2 m a side, turned uniformly, centred
   1 to 2.5 m from a uniform point of the path's ground projection, in a uniform
@@ -53,6 +54,7 @@ from mobman_ros.core.scenario import Scenario
 
 SEED = 9
 COUNT = 300
+MIN_DURATION = 2.0  # s, the shortest request: a path with its join takes at least this
 METHODS = ("general", "paper")
 
 
@@ -123,10 +125,12 @@ def _timing(
     speed = rng.uniform(0.4, 1.0)
     chord = np.linalg.norm(np.diff(np.vstack((ee, points)), axis=0), axis=1)
     length = float(chord.sum())
+    duration = max(length / speed, MIN_DURATION)
     if timed and len(points) >= 2:
-        stamps = np.concatenate(([0.0], np.cumsum(chord[1:]))) / speed
-        return stamps, max(float(stamps[-1]), 0.1)
-    return None, max(length / speed, 2.0)
+        stamps = np.concatenate(([0.0], np.cumsum(chord[1:])))
+        stamps *= (duration * (1.0 - chord[0] / length)) / stamps[-1]
+        return stamps, float(stamps[-1])
+    return None, duration
 
 
 def _obstacles(
@@ -258,6 +262,18 @@ def classify(request: Request, method: str) -> dict:
     return row
 
 
+def _cause(reason: str) -> str:
+    """A failure's class: main's derivative check at output_dt (first order at the path's
+    knots, every other check passing), an empty search, or anything else."""
+    if reason.startswith("no feasible motion"):
+        return "no feasible motion found"
+    first = reason.split("(first: ", 1)[-1].rstrip(")")
+    parts = [p for p in first.split("; ") if p]
+    if parts and all("disagrees with the numerical derivative" in p for p in parts):
+        return "derivative check at output_dt only"
+    return "other"
+
+
 def _summary(rows: list[dict]) -> dict:
     outcomes = {k: sum(r["outcome"] == k for r in rows) for k in ("planned", "refused", "failed")}
     feasible = len(rows) - outcomes["refused"]
@@ -271,9 +287,14 @@ def _summary(rows: list[dict]) -> dict:
         by_kind[kind] = {
             k: sum(r["outcome"] == k for r in sub) for k in ("planned", "refused", "failed")
         }
+    causes = {"derivative check at output_dt only": 0, "no feasible motion found": 0, "other": 0}
+    for r in rows:
+        if r["outcome"] == "failed":
+            causes[_cause(r["reason"])] += 1
     return {
         "requests": len(rows),
         **outcomes,
+        "failure_causes": causes,
         "by_kind": by_kind,
         "planned_of_feasible": outcomes["planned"] / feasible if feasible else math.nan,
         "time_median_ms": float(np.median(times) * 1e3) if times.size else math.nan,

@@ -152,6 +152,17 @@ class GeneralMotion:
         self._edges = kernels.obstacle_edges(problem.obstacles.polygons)
         self._basis_stack = np.ascontiguousarray(np.stack(self.basis))
 
+    def initial_guesses(self) -> np.ndarray:
+        """Seeds (M, D) for the search: the neutral motion (heading to the box's centre,
+        shoulder held at its start value, no shape terms) and that motion with the heading
+        goal turned by +-0.5 rad."""
+        shoulder = float(np.clip(self.start_shoulder[0], self.lower[1], self.upper[1]))
+        centre = 0.5 * (self.lower[0] + self.upper[0])
+        rows = np.zeros((3, self.lower.size))
+        rows[:, 0] = centre + np.array([0.0, 0.5, -0.5])
+        rows[:, 1] = shoulder
+        return np.clip(rows, self.lower, self.upper)
+
     # -- encoded joints ----------------------------------------------------------------
     def encoded(self, x: np.ndarray, via: bool = False) -> tuple[Profile, Profile]:
         """Heading and shoulder profiles (P, S) (or at the via-points) of genes x (P, D)."""

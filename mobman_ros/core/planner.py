@@ -141,6 +141,8 @@ def plan_scenario(
     run = OPTIMIZERS[optimizer]
     hooks = {"on_generation": on_generation, "should_stop": should_stop, "keep": CANDIDATES_KEPT}
     if optimizer == "genetic":
+        if problem.general is not None:
+            hooks["initial"] = problem.general.initial_guesses()
         result = run(problem, scenario.ga, **hooks)
     else:
         result = run(problem, seed=scenario.ga.seed, **hooks)

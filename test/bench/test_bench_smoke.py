@@ -11,6 +11,7 @@ import importlib.util
 import json
 import math
 
+import numpy as np
 import pytest
 
 from bench import node
@@ -83,3 +84,30 @@ def test_node_row_keeps_the_scripts_json_figures(tmp_path, monkeypatch):
     row = node.measure(timeout_s=60)
     assert row["available"] is True
     assert row["figures"] == {"median_ms": 12.5, "samples": 20}
+
+
+def test_robustness_row_classes_every_request(tmp_path):
+    output = tmp_path / "results.json"
+    assert main(["--quick", "--rows", "6", "--requests", "6", "--output", str(output)]) == 0
+    block = json.loads(output.read_text())["robustness"]
+    assert block["count"] == 6 and block["kinds"]["motion"] == 2
+    for method in ("general", "paper"):
+        m = block["methods"][method]
+        assert m["planned"] + m["refused"] + m["failed"] == 6
+        if m["planned"]:
+            assert m["time_median_ms"] <= m["time_p95_ms"]
+    general = block["methods"]["general"]
+    if general["planned"]:
+        assert general["cost_mismatch_max"] < 1e-9  # published cost = eq 21 over its samples
+
+
+def test_robustness_generator_is_seeded_and_documented():
+    from bench import robustness
+
+    a, b = robustness.requests(4), robustness.requests(4)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.scenario.waypoints, y.scenario.waypoints)
+        assert x.kind == y.kind
+    assert robustness.requests(5)[:4][3].scenario.name == a[3].scenario.name
+    for r in robustness.requests(9):
+        assert 1 <= r.waypoints <= 6 and 0.5 <= r.length <= 6.0 and r.obstacles <= 3

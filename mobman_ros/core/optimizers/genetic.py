@@ -319,8 +319,13 @@ def run_genetic(
     on_generation: OnGeneration | None = None,
     should_stop: ShouldStop | None = None,
     keep: int = 10,
+    initial: np.ndarray | None = None,
 ) -> OptimizerResult:
     """Minimise ``objective`` by the paper's GA; reproducible by ``settings.seed``.
+
+    ``initial``: optional (M, D) parameter vectors (M <= population) that replace the
+    first rows of the random initial population, at their nearest fixed-point values (the
+    general method seeds its neutral motion; the paper's method passes none).
 
     ``should_stop()`` is asked before every population evaluation; when it returns
     True the run ends with ``cancelled=True`` and what it has. ``on_generation`` gets
@@ -336,6 +341,9 @@ def run_genetic(
     archive = CandidateArchive(lower.size, keep, settings.penalty_fraction)
     start = time.perf_counter()
     genomes = rng.integers(0, 2, size=(n, lower.size * bits), dtype=np.uint8)
+    if initial is not None and len(initial):
+        seeded = encode(np.asarray(initial, dtype=float)[:n], lower, upper, bits)
+        genomes[: len(seeded)] = seeded
     history = []
     evaluations = 0
     cancelled = False

@@ -18,8 +18,8 @@ sequence per request index so a request does not depend on how many came before)
   kept in [0.6, 1.9] m. Duration: L / speed, speed uniform in [0.4, 1.0] m/s, at least
   ``MIN_DURATION`` (2 s). Timed (half of the requests): stamps by chord length (the first
   0), scaled so that with the join the planner prefixes the whole path takes about that
-  duration; untimed: the request's duration is that. The ``scenario_from_state`` joins the path to the end effector exactly
-  as the planner node does.
+  duration; untimed: the request's duration is that. ``scenario_from_state`` joins the
+  path to the end effector exactly as the planner node does.
 - *Obstacles.* 0 to 3 (uniform) rectangles 0.3 to 1.2 m a side, turned uniformly, centred
   1 to 2.5 m from a uniform point of the path's ground projection, in a uniform
   direction; one that touches the start footprint grown by 0.3 m is drawn again.

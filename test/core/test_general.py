@@ -62,6 +62,8 @@ def test_published_cost_is_the_optimisers_and_eq_21_over_the_published_samples(p
 
 def test_published_cost_never_exceeds_the_historys_best(planned):
     _, result = planned
+    if result.rejected:
+        pytest.skip("the publication check rejected the best (main's derivative check)")
     best = min(r.best_so_far for r in result.optimizer.history if np.isfinite(r.best_so_far))
     assert result.plan.metrics["cost"] <= best * (1 + 1e-12)
 

@@ -233,8 +233,7 @@ def classify(request: Request, method: str) -> dict:
     except PlanningInputError as exc:
         row.update(outcome="refused", reason=str(exc), time_s=time.perf_counter() - started)
         return row
-    row["time_s"] = result.wall_time_s + 0.0
-    row["setup_s"] = time.perf_counter() - started - result.wall_time_s
+    row["time_s"] = time.perf_counter() - started  # problem set-up, search and checks
     row["rejected"] = result.rejected
     if result.plan is None:
         row.update(outcome="failed", reason=result.message)

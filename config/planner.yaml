@@ -24,9 +24,9 @@ mobman_planner:
       y: -0.581
       heading: 2.6779
       elbow: up
-    goal:                       # .nan = automatic
-      heading: 2.6779
-      shoulder: 0.9
+    goal:                       # .nan = automatic (the general method's goals are genes: a
+      heading: .nan             # heading given here centres its search box; see README)
+      shoulder: .nan
     acceleration_bounds:        # rad/s^2, the eq 40 search box
       heading: [-1.0, 1.0]
       shoulder: [-1.0, 1.0]

@@ -89,7 +89,10 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     values, parts = plan_now(graph, PAPER_LINE)
     assert values["start"] == "robot state"
     assert len({cv.time_ns(m.header.stamp) for m in parts.values()}) == 1
-    expected = plan_scenario(load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")).plan
+    paper = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    # config/planner.yaml: the paper's mixed scenario, general method, automatic goals
+    node_template = paper.with_changes(method="general", goal_heading=None, goal_shoulder=None)
+    expected = plan_scenario(node_template).plan
     t, q, qd, _ = motion(parts)
     # the robot's reported state is the paper start up to float rounding in the messages
     np.testing.assert_allclose(t, expected.t, atol=1e-9)

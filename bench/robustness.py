@@ -5,10 +5,12 @@ sequence per request index so a request does not depend on how many came before)
 
 - *Robot state.* At rest: the platform at a uniform point of the 4 m x 4 m square around
   the origin, heading uniform in (-pi, pi], arm yaw uniform in [-0.9, 0.9] rad, shoulder in
-  [0.2, 1.0] rad, elbow in [-2.2, -0.6] rad (elbow up), all rates zero. In motion (every
-  third request): a handover at a uniform time in [0.3, 0.8] T into a *running plan*, the
-  general method's plan of an at-rest request drawn as above (a straight 1 to 3 m path in
-  4 to 6 s); the new request starts from that plan's ``q, qd, qdd`` there.
+  [0.2, 1.0] rad, elbow in [-2.2, -0.6] rad (elbow up) with the forearm pointing away
+  from the column (``cos(theta5 + theta6) >= 0.3``, else drawn again), all rates zero.
+  In motion (every third request): a handover at a uniform time in [0.3, 0.8] T into a
+  *running plan*, the general method's plan of an at-rest request drawn as above (a
+  straight 1 to 3 m path in 4 to 6 s); the new request starts from that plan's ``q, qd,
+  qdd`` there.
 - *Path.* 1 to 6 waypoints (uniform), total length L uniform in [0.5, 6] m, measured
   along the polyline from the current end effector through the waypoints. The first
   waypoint is offset from the end effector by 0 to 0.5 m (uniform, random direction;
@@ -55,6 +57,10 @@ from mobman_ros.core.scenario import Scenario
 SEED = 9
 COUNT = 300
 MIN_DURATION = 2.0  # s, the shortest request: a path with its join takes at least this
+# cos(theta5 + theta6) of a start at rest: the forearm points away from the column. A start
+# next to the forearm-vertical singularity fixes eq 45's other branch for the whole plan
+# (README, "Elbow branch"); on an earlier draw of this generator all 8 such starts failed.
+MIN_FOREARM_OUTWARD = 0.3
 METHODS = ("general", "paper")
 
 
@@ -81,16 +87,19 @@ def _template() -> Scenario:
 
 
 def _rest_state(rng: np.random.Generator) -> np.ndarray:
-    return np.array(
-        [
-            rng.uniform(-2.0, 2.0),
-            rng.uniform(-2.0, 2.0),
-            rng.uniform(-np.pi, np.pi),
-            rng.uniform(-0.9, 0.9),
-            rng.uniform(0.2, 1.0),
-            rng.uniform(-2.2, -0.6),
-        ]
-    )
+    while True:
+        q = np.array(
+            [
+                rng.uniform(-2.0, 2.0),
+                rng.uniform(-2.0, 2.0),
+                rng.uniform(-np.pi, np.pi),
+                rng.uniform(-0.9, 0.9),
+                rng.uniform(0.2, 1.0),
+                rng.uniform(-2.2, -0.6),
+            ]
+        )
+        if np.cos(q[4] + q[5]) >= MIN_FOREARM_OUTWARD:
+            return q
 
 
 def _path(

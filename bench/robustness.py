@@ -48,11 +48,12 @@ import numpy as np
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.handover import scenario_from_state, state_at
-from mobman_ros.core.invariants import plan_violations
+from mobman_ros.core.invariants import DERIVATIVE_FRACTION, plan_violations
 from mobman_ros.core.kinematics import forward_kinematics, manipulability
-from mobman_ros.core.planner import plan_scenario
+from mobman_ros.core.planner import build_plan, plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
+from mobman_ros.core.trajectories import sample_times
 
 SEED = 9
 COUNT = 300
@@ -220,6 +221,40 @@ def requests(count: int = COUNT, seed: int = SEED) -> list[Request]:
     return out
 
 
+def exact_derivative_problems(problem: PlanningProblem, x: np.ndarray) -> list[str]:
+    """MODEL.md's derivative invariant on the motion of parameters x: ``qd`` and ``qdd``
+    against central differences of ``q`` and ``qd`` on a resampling at ``output_dt / 10``
+    (the same motion, the platform stepped on the finer grid), within
+    ``invariants.DERIVATIVE_FRACTION`` of their peak (+ 1e-3)."""
+    s = problem.scenario
+    fine = sample_times(s.duration, s.output_dt / 10)
+    motion = problem.sample(x, fine)
+    out = []
+    for name, value, rate in (("qd", motion.q, motion.qd), ("qdd", motion.qd, motion.qdd)):
+        numeric = np.gradient(value, fine, axis=0, edge_order=2)
+        scale = np.max(np.abs(rate), axis=0) + 1e-3
+        error = float((np.abs(numeric - rate)[1:-1] / scale).max())
+        if error > DERIVATIVE_FRACTION:
+            out.append(f"{name} off its numerical derivative by {error:.1%} at output_dt / 10")
+    return out
+
+
+def _passes_with_exact_derivatives(problem: PlanningProblem, result) -> bool:
+    """Whether the search's best passes every invariant once the derivative check is
+    MODEL.md's (at output_dt / 10) instead of main's central difference at output_dt."""
+    best = result.optimizer.candidates[0]
+    plan = build_plan(problem, best, [])
+    moving = np.asarray(problem.scenario.start_ee_velocity)
+    others = [
+        p
+        for p in plan_violations(plan, problem.robot, problem.q0, problem.obstacles, moving)
+        if "numerical derivative" not in p
+    ]
+    return not others and plan.metrics["feasible"] and not exact_derivative_problems(
+        problem, best.x
+    )
+
+
 def _sampled_cost(problem: PlanningProblem, plan) -> float:
     """Eq 21 by the trapezoid rule over the published samples."""
     s = problem.scenario
@@ -246,6 +281,8 @@ def classify(request: Request, method: str) -> dict:
     row["rejected"] = result.rejected
     if result.plan is None:
         row.update(outcome="failed", reason=result.message)
+        if _cause(result.message) == "derivative check at output_dt only":
+            row["exact"] = _passes_with_exact_derivatives(problem, result)
         return row
     plan = result.plan
     moving = np.asarray(scenario.start_ee_velocity)
@@ -299,10 +336,13 @@ def _summary(rows: list[dict]) -> dict:
     for r in rows:
         if r["outcome"] == "failed":
             causes[_cause(r["reason"])] += 1
+    exact = outcomes["planned"] + sum(bool(r.get("exact")) for r in rows)
     return {
         "requests": len(rows),
         **outcomes,
         "failure_causes": causes,
+        "planned_with_exact_derivatives": exact,
+        "exact_of_feasible": exact / feasible if feasible else math.nan,
         "by_kind": by_kind,
         "planned_of_feasible": outcomes["planned"] / feasible if feasible else math.nan,
         "time_median_ms": float(np.median(times) * 1e3) if times.size else math.nan,
@@ -355,17 +395,23 @@ def render(block: dict) -> list[str]:
         f"{block['timed']} timed, {block['obstacles']} obstacles in all), GA "
         f"{ga['population_size']} x {ga['generations']}",
         "",
-        "| method | planned | refused up front | failed | planned of feasible | at rest "
-        "planned/failed | in motion planned/failed | median | p95 | best rejected by the "
-        "publication check | largest torque step at a handover | published vs eq-21 cost "
-        "over the samples |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| method | planned | refused up front | failed | planned of feasible | with "
+        "MODEL.md's derivative check | failed: derivative check at output_dt only / empty "
+        "search / other | at rest planned/failed | in motion planned/failed | median | p95 | "
+        "best rejected by the publication check | largest torque step at a handover | "
+        "published vs eq-21 cost over the samples |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for method, m in block["methods"].items():
         rest, motion = m["by_kind"]["rest"], m["by_kind"]["motion"]
+        causes = m["failure_causes"]
         lines.append(
             f"| {method} | {m['planned']} | {m['refused']} | {m['failed']} | "
-            f"{100 * m['planned_of_feasible']:.1f}% | {rest['planned']}/{rest['failed']} | "
+            f"{100 * m['planned_of_feasible']:.1f}% | {m['planned_with_exact_derivatives']} "
+            f"({100 * m['exact_of_feasible']:.1f}%) | "
+            f"{causes['derivative check at output_dt only']} / "
+            f"{causes['no feasible motion found']} / {causes['other']} | "
+            f"{rest['planned']}/{rest['failed']} | "
             f"{motion['planned']}/{motion['failed']} | {m['time_median_ms']:.0f} ms | "
             f"{m['time_p95_ms']:.0f} ms | {m['best_rejected']} of {m['planned']} | "
             f"{m['handover_torque_step_max']:.2f} N m | {100 * m['cost_mismatch_max']:.2g}% |"

@@ -57,6 +57,9 @@ def test_planner_yaml_is_the_paper_mixed_scenario(config_dir, params_from_file):
     ours.pop("name"), expected.pop("name")
     # the node plans every request with the general method; the scenario file is the paper's
     assert (ours.pop("method"), expected.pop("method")) == ("general", "paper")
+    # and automatic goals: the general method's goals are genes (README, "Model decisions")
+    assert ours.pop("goal") == {"heading": None, "shoulder": None}
+    expected.pop("goal")
     assert ours == expected
     assert settings.frame_id == "map" and settings.replan_on_obstacles
     assert settings.static_obstacles == ()

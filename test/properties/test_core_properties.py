@@ -477,12 +477,13 @@ def reachable_scenarios(draw, obstacles: bool = True) -> Scenario:
         lam=1.0,
         obstacles=tuple(polys),
         ga=GeneticSettings(population_size=10, generations=3, seed=draw(st.integers(0, 99))),
+        method=draw(st.sampled_from(["paper", "general"])),
     )
 
 
 def genomes_for(problem: PlanningProblem, draw) -> np.ndarray:
     count = draw(st.integers(1, 6))
-    unit = draw(arrays(float, (count, 4), elements=st.floats(0.0, 1.0)))
+    unit = draw(arrays(float, (count, problem.lower.size), elements=st.floats(0.0, 1.0)))
     return problem.lower + unit * (problem.upper - problem.lower)
 
 
@@ -507,7 +508,8 @@ def test_evaluate_is_total_and_the_kernels_agree_with_the_numpy_reference(scenar
     np.testing.assert_allclose(fast.cost[fast.valid], reference.cost[fast.valid], rtol=1e-9)
     # the GA's genomes decode into the search box, and evaluate there like any x
     bits = SMALL_GA.bits_per_parameter
-    genomes = data.draw(arrays(np.uint8, (3, 4 * bits), elements=st.integers(0, 1)))
+    genes = problem.lower.size
+    genomes = data.draw(arrays(np.uint8, (3, genes * bits), elements=st.integers(0, 1)))
     decoded = decode(genomes, problem.lower, problem.upper, bits)
     assert np.all((problem.lower <= decoded) & (decoded <= problem.upper))
     assert problem.evaluate(decoded).cost.shape == (3,)
@@ -515,13 +517,14 @@ def test_evaluate_is_total_and_the_kernels_agree_with_the_numpy_reference(scenar
 
 @given(
     scenario=reachable_scenarios(obstacles=False),
-    x=arrays(float, (3, 4), elements=st.one_of(hostile_float, st.floats(-1e6, 1e6))),
+    x=arrays(float, (3, 8), elements=st.one_of(hostile_float, st.floats(-1e6, 1e6))),
 )
 def test_hostile_genomes_are_infeasible_never_a_crash(scenario, x):
     try:
         problem = PlanningProblem(scenario)
     except PlanningInputError:
         return
+    x = x[:, : problem.lower.size]  # 4 genes for the paper's method, 8 for the general one
     for path in (nullcontext(), numpy_path()):
         with path:
             figures = problem.evaluate(x)

@@ -270,7 +270,7 @@ def classify(request: Request, method: str) -> dict:
     """Plan one request with one method and class the outcome."""
     scenario = request.scenario.with_changes(method=method)
     row: dict = {"index": request.index, "kind": request.kind, "method": method}
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     try:
         problem = PlanningProblem(scenario)
         result = plan_scenario(scenario, problem=problem)
@@ -278,6 +278,7 @@ def classify(request: Request, method: str) -> dict:
         row.update(outcome="refused", reason=str(exc), time_s=time.perf_counter() - started)
         return row
     row["time_s"] = time.perf_counter() - started  # problem set-up, search and checks
+    row["cpu_s"] = time.process_time() - cpu  # the same on this process's CPU clock
     row["rejected"] = result.rejected
     if result.plan is None:
         row.update(outcome="failed", reason=result.message)
@@ -323,6 +324,7 @@ def _summary(rows: list[dict]) -> dict:
     outcomes = {k: sum(r["outcome"] == k for r in rows) for k in ("planned", "refused", "failed")}
     feasible = len(rows) - outcomes["refused"]
     times = np.array([r["time_s"] for r in rows if r["outcome"] != "refused"])
+    cpu = np.array([r["cpu_s"] for r in rows if r["outcome"] != "refused"])
     steps = [r["torque_step"] for r in rows if "torque_step" in r]
     mismatch = [r["cost_mismatch"] for r in rows if "cost_mismatch" in r]
     planned = [r for r in rows if r["outcome"] == "planned"]
@@ -347,6 +349,8 @@ def _summary(rows: list[dict]) -> dict:
         "planned_of_feasible": outcomes["planned"] / feasible if feasible else math.nan,
         "time_median_ms": float(np.median(times) * 1e3) if times.size else math.nan,
         "time_p95_ms": float(np.percentile(times, 95) * 1e3) if times.size else math.nan,
+        "cpu_median_ms": float(np.median(cpu) * 1e3) if cpu.size else math.nan,
+        "cpu_p95_ms": float(np.percentile(cpu, 95) * 1e3) if cpu.size else math.nan,
         "handover_torque_step_max": max(steps) if steps else math.nan,
         "handover_torque_step_median": float(np.median(steps)) if steps else math.nan,
         "handovers_planned": len(steps),
@@ -398,9 +402,11 @@ def render(block: dict) -> list[str]:
         "| method | planned | refused up front | failed | planned of feasible | with "
         "MODEL.md's derivative check | failed: derivative check at output_dt only / empty "
         "search / other | at rest planned/failed | in motion planned/failed | median | p95 | "
+        "CPU median | CPU p95 | "
         "best rejected by the publication check | largest torque step at a handover | "
         "published vs eq-21 cost over the samples |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+        "| --- | --- |",
     ]
     for method, m in block["methods"].items():
         rest, motion = m["by_kind"]["rest"], m["by_kind"]["motion"]
@@ -413,7 +419,8 @@ def render(block: dict) -> list[str]:
             f"{causes['no feasible motion found']} / {causes['other']} | "
             f"{rest['planned']}/{rest['failed']} | "
             f"{motion['planned']}/{motion['failed']} | {m['time_median_ms']:.0f} ms | "
-            f"{m['time_p95_ms']:.0f} ms | {m['best_rejected']} of {m['planned']} | "
+            f"{m['time_p95_ms']:.0f} ms | {m['cpu_median_ms']:.0f} ms | "
+            f"{m['cpu_p95_ms']:.0f} ms | {m['best_rejected']} of {m['planned']} | "
             f"{m['handover_torque_step_max']:.2f} N m | {100 * m['cost_mismatch_max']:.2g}% |"
         )
     lines.append("")

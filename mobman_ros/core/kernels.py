@@ -306,6 +306,25 @@ def step_platforms(
     hits = np.zeros((pop, count), dtype=np.bool_)
     motion = np.zeros(count)
     edges, scale = obstacles.edges, obstacles.scale
+    # a circle around each polygon (centre of its edge midpoints, radius to its farthest
+    # vertex): a footprint whose centre is farther from every circle than its grown half
+    # diagonal (<= half_diagonal + sqrt(2) grow) touches none
+    polygons = int(edges[-1, _POLYGON]) + 1 if edges.shape[0] else 0
+    circles = np.zeros((polygons, 4))  # x, y, radius, edge count
+    for e in range(edges.shape[0]):
+        j = int(edges[e, _POLYGON])
+        circles[j, 0] += edges[e, _MID_X]
+        circles[j, 1] += edges[e, _MID_Y]
+        circles[j, 3] += 1.0
+    for j in range(polygons):
+        circles[j, 0] /= circles[j, 3]
+        circles[j, 1] /= circles[j, 3]
+    for e in range(edges.shape[0]):
+        j = int(edges[e, _POLYGON])
+        for sign in (-1.0, 1.0):
+            vx = edges[e, _MID_X] + sign * edges[e, _HALF_X] - circles[j, 0]
+            vy = edges[e, _MID_Y] + sign * edges[e, _HALF_Y] - circles[j, 1]
+            circles[j, 2] = max(circles[j, 2], math.sqrt(vx * vx + vy * vy))
     for p in range(pop):
         px, py = start[0], start[1]
         positions[p, 0, 0], positions[p, 0, 1] = px, py
@@ -331,6 +350,16 @@ def step_platforms(
             if k + 1 < count and motion[k + 1] > sweep:
                 sweep = motion[k + 1]
             grow = margin + 0.5 * sweep
+            near = False
+            for j in range(polygons):
+                dx = positions[p, k, 0] - circles[j, 0]
+                dy = positions[p, k, 1] - circles[j, 1]
+                limit = circles[j, 2] + half_diagonal + 1.5 * grow + 1e-9 * (1.0 + scale)
+                if dx * dx + dy * dy <= limit * limit:
+                    near = True
+                    break
+            if not near:
+                continue
             hits[p, k] = _footprint_hits(
                 positions[p, k, 0], positions[p, k, 1], heading[p, k], half_length + grow,
                 half_width + grow, edges, scale,

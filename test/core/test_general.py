@@ -210,3 +210,17 @@ def test_handover_is_continuous_in_qdd_and_torque_on_a_path_with_the_start_accel
     np.testing.assert_allclose(plan.qdd[0], qdd, atol=1e-8)
     torque_step = np.abs(plan.tau[0] - actuator_torques(template.robot, q, qd, qdd)).max()
     assert torque_step < 1e-8  # N m
+
+
+def test_the_footprint_swept_between_samples_stays_clear(planned):
+    problem, result = planned
+    if not problem.obstacles.polygons:
+        pytest.skip("no obstacle in this scenario")
+    s = problem.scenario
+    fine = np.linspace(0.0, s.duration, int(round(s.duration / s.output_dt)) * 20 + 1)
+    motion = problem.sample(np.array(result.plan.metrics["parameters"]), fine)
+    r = problem.robot
+    hits = problem.obstacles.collides(
+        motion.q[:, :2], motion.q[:, 2], r.platform_length, r.platform_width
+    )
+    assert not hits.any()

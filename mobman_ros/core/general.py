@@ -53,6 +53,10 @@ GOAL_HEADING_SPAN = 0.5 * np.pi
 # Bounds of the bump amplitudes, rad (heading, shoulder).
 HEADING_SHAPE_SPAN = 1.0
 SHOULDER_SHAPE_SPAN = 0.6
+# Platform steps per sample interval: the stepped platform (second order in the step) keeps
+# within 0.08 mm of the unicycle integral of its own speed and heading on the paper scenarios
+# (1 step: 0.5 to 0.9 mm, enough for the fake robot's executed slip to exceed 1 mm/s).
+PLATFORM_SUBSTEPS = 4
 # Weights of the violation measure: joint-bound excess per 0.1 rad, torque excess per bound.
 BOUND_SCALE = 0.1
 
@@ -65,6 +69,17 @@ def gene_names(terms: int = SHAPE_TERMS) -> tuple[str, ...]:
         *(f"heading_shape_{k + 1}" for k in range(terms)),
         *(f"shoulder_shape_{k + 1}" for k in range(terms)),
     )
+
+
+def refine(times: np.ndarray, substeps: int) -> np.ndarray:
+    """``substeps`` equal steps in every interval of ``times`` (S,): (F,), F = (S - 1)
+    substeps + 1, with ``times`` exactly at every ``substeps``-th point."""
+    times = np.asarray(times, float)
+    if substeps == 1:
+        return times.copy()
+    fractions = np.arange(substeps) / substeps
+    inner = times[:-1, None] + fractions[None, :] * np.diff(times)[:, None]
+    return np.append(inner.ravel(), times[-1])
 
 
 def shape_basis(duration: float, t: np.ndarray, terms: int = SHAPE_TERMS) -> Profile:
@@ -116,9 +131,13 @@ class GeneralMotion:
         self.robot = problem.robot
         self.terms = terms
         self.times = np.asarray(times, float)
-        self.ee = problem.path.sample(self.times)
+        self.substeps = PLATFORM_SUBSTEPS
+        self.fine_times = refine(self.times, self.substeps)
+        self.ee_fine = problem.path.sample(self.fine_times)
+        self.ee = tuple(a[:: self.substeps] for a in self.ee_fine)
         self.via_ee_z = tuple(a[:, 2] for a in problem.via_ee)
-        self.basis = shape_basis(s.duration, self.times, terms)
+        self.basis_fine = shape_basis(s.duration, self.fine_times, terms)
+        self.basis = tuple(b[:, :: self.substeps] for b in self.basis_fine)
         self.via_basis = shape_basis(s.duration, problem.via_times, terms)
         start = s.start
         self.start_heading = (float(problem.q0[2]), start.heading_rate, start.heading_acceleration)
@@ -150,7 +169,7 @@ class GeneralMotion:
         r = self.robot
         self._half_diagonal = 0.5 * float(np.hypot(r.platform_length, r.platform_width))
         self._edges = kernels.obstacle_edges(problem.obstacles.polygons)
-        self._basis_stack = np.ascontiguousarray(np.stack(self.basis))
+        self._basis_stack = np.ascontiguousarray(np.stack(self.basis_fine))
 
     def initial_guesses(self) -> np.ndarray:
         """Seeds (M, D) for the search: the neutral motion (heading to the box's centre,
@@ -164,12 +183,18 @@ class GeneralMotion:
         return np.clip(rows, self.lower, self.upper)
 
     # -- encoded joints ----------------------------------------------------------------
-    def encoded(self, x: np.ndarray, via: bool = False) -> tuple[Profile, Profile]:
-        """Heading and shoulder profiles (P, S) (or at the via-points) of genes x (P, D)."""
+    def encoded(
+        self, x: np.ndarray, via: bool = False, fine: bool = False
+    ) -> tuple[Profile, Profile]:
+        """Heading and shoulder profiles (P, S) of genes x (P, D): on the sample grid, at the
+        via-points (``via``) or on the platform's sub-step grid (``fine``)."""
         x = np.atleast_2d(x)
         T = self.problem.scenario.duration
-        times = self.problem.via_times if via else self.times
-        basis = self.via_basis if via else self.basis
+        times, basis = self.times, self.basis
+        if via:
+            times, basis = self.problem.via_times, self.via_basis
+        elif fine:
+            times, basis = self.fine_times, self.basis_fine
         out = []
         for goal, amplitudes, (q0, v0, a0) in (
             (x[:, 0], x[:, 2 : 2 + self.terms], self.start_heading),
@@ -185,22 +210,29 @@ class GeneralMotion:
         """The motion of a population x (P, D) on the sample grid, with cost and violations."""
         x = np.atleast_2d(np.asarray(x, float))
         robot, scenario = self.robot, self.problem.scenario
-        heading, shoulder = self.encoded(x)
-        ee_pos, ee_vel, ee_acc = self.ee
-        z = (ee_pos[:, 2], ee_vel[:, 2], ee_acc[:, 2])
-        elbow, elbow_ok = elbow_from_height(robot, shoulder, z, self.problem.branch)
-        reach = reach_profile(robot, shoulder, elbow)
+        m = self.substeps
+        heading_f, shoulder_f = self.encoded(x, fine=True)
+        z_f = tuple(a[:, 2] for a in self.ee_fine)
+        elbow_f, elbow_ok_f = elbow_from_height(robot, shoulder_f, z_f, self.problem.branch)
+        reach_f = reach_profile(robot, shoulder_f, elbow_f)
         platform, stepped, hits = step_platforms(
             self.problem.q0[:2],
-            heading[0],
-            ee_pos[:, :2],
-            reach[0],
+            heading_f[0],
+            self.ee_fine[0][:, :2],
+            reach_f[0],
             self._edges,
             0.5 * robot.platform_length,
             0.5 * robot.platform_width,
             scenario.safety_margin,
             self._half_diagonal,
+            m,
         )
+        heading, shoulder, elbow, reach = (
+            tuple(a[..., ::m] for a in profile)
+            for profile in (heading_f, shoulder_f, elbow_f, reach_f)
+        )
+        elbow_ok = elbow_ok_f[..., ::m]
+        ee_pos, ee_vel, ee_acc = self.ee
         offset = platform - ee_pos[:, :2]
         v, v_d, speed_ok = platform_speed(offset, heading, reach, ee_vel[:, :2], ee_acc[:, :2])
         th, th_d, th_dd = heading
@@ -270,8 +302,8 @@ class GeneralMotion:
 
         cost, valid, violation, total, w_sum = kernels.general_population(
             _kernel_constants(self.problem),
-            self.times,
-            *(np.ascontiguousarray(a) for a in self.ee),
+            self.fine_times,
+            *(np.ascontiguousarray(a) for a in self.ee_fine),
             np.array(self.start_heading, dtype=float),
             np.array(self.start_shoulder, dtype=float),
             self._basis_stack,
@@ -280,6 +312,7 @@ class GeneralMotion:
             BOUND_SCALE,
             np.ascontiguousarray(self.via_ee_z[0]),
             np.ascontiguousarray(self.via_basis[0]),
+            self.substeps,
         )
         return cost, valid, violation, total, w_sum
 
@@ -372,15 +405,18 @@ def step_platforms(
     half_width: float,
     margin: float,
     half_diagonal: float,
+    substeps: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Platform positions of a population along the sample grid, and collisions.
 
-    start: (2,) m; heading, reach: (P, S) rad, m; ee_xy: (S, 2) m. Each step goes along the
-    mean heading of its two samples to the root of ``|P + d u - E| = rho`` nearest to P
-    (as :func:`~mobman_ros.core.inverse_kinematics.track_platform`). Sample k's footprint
-    is tested grown by ``margin`` plus half the largest distance any footprint point moves
-    to a neighbouring sample (``|dP| + half_diagonal |d theta|``), so the footprint swept
-    between samples is covered. Returns positions (P, S, 2), stepped (P, S) and hits (P, S).
+    start: (2,) m; heading, reach: (P, F) rad, m and ee_xy: (F, 2) m on the sub-step grid
+    (``substeps`` steps per sample interval, F = (S - 1) substeps + 1). Each step goes
+    along the mean heading of its two points to the root of ``|P + d u - E| = rho`` nearest
+    to P (as :func:`~mobman_ros.core.inverse_kinematics.track_platform`). Sample k's
+    footprint is tested grown by ``margin`` plus half the largest distance any footprint
+    point moves to a neighbouring sample (the sum of ``|dP| + half_diagonal |d theta|``
+    over the sub-steps), so the footprint swept between samples is covered. Returns
+    positions (P, S, 2), stepped (P, S) and hits (P, S) at the samples.
     """
     return kernels.step_platforms(
         np.ascontiguousarray(start, dtype=float),
@@ -392,4 +428,5 @@ def step_platforms(
         half_width,
         margin,
         half_diagonal,
+        substeps,
     )

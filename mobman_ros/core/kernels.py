@@ -289,18 +289,21 @@ def footprints_collide(
 def step_platforms(
     start: np.ndarray, heading: np.ndarray, ee_xy: np.ndarray, reach: np.ndarray,
     obstacles: Obstacles, half_length: float, half_width: float, margin: float,
-    half_diagonal: float,
+    half_diagonal: float, substeps: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """Platform positions (P, S, 2), stepped (P, S) and footprint hits (P, S) of a population.
 
-    start: (2,) m; heading, reach: (P, S) rad, m; ee_xy: (S, 2) m. Each step goes along the
-    mean heading of its two samples to the root of ``|P + d u - E| = rho`` nearest to P
+    start: (2,) m; heading, reach: (P, F) rad, m and ee_xy: (F, 2) m on the sub-step grid,
+    ``substeps`` steps per sample interval (F = (S - 1) substeps + 1). Each step goes along
+    the mean heading of its two points to the root of ``|P + d u - E| = rho`` nearest to P
     (inverse_kinematics.track_platform, the same arithmetic). Sample k's footprint is tested
-    grown by ``margin`` plus half the largest ``|dP| + half_diagonal |d heading|`` of its two
-    neighbouring steps: every point of the footprint moving between two samples stays within
-    that distance of its place at one of them (to second order in the step).
+    grown by ``margin`` plus half the largest path length ``sum |dP| + half_diagonal |d
+    heading|`` of its two neighbouring sample intervals: every point of the footprint moving
+    between two samples stays within that distance of its place at one of them (to second
+    order in the step).
     """
-    pop, count = heading.shape
+    pop, fine_count = heading.shape
+    count = (fine_count - 1) // substeps + 1
     positions = np.empty((pop, count, 2))
     stepped = np.ones((pop, count), dtype=np.bool_)
     hits = np.zeros((pop, count), dtype=np.bool_)
@@ -329,11 +332,14 @@ def step_platforms(
         px, py = start[0], start[1]
         positions[p, 0, 0], positions[p, 0, 1] = px, py
         for k in range(1, count):
-            mid = 0.5 * (heading[p, k - 1] + heading[p, k])
+            motion[k] = 0.0
+        for f in range(1, fine_count):
+            k = (f + substeps - 1) // substeps  # the sample interval (k - 1, k] holding f
+            mid = 0.5 * (heading[p, f - 1] + heading[p, f])
             ux, uy = math.cos(mid), math.sin(mid)
-            ox, oy = px - ee_xy[k, 0], py - ee_xy[k, 1]
+            ox, oy = px - ee_xy[f, 0], py - ee_xy[f, 1]
             b = ux * ox + uy * oy
-            c = ox * ox + oy * oy - reach[p, k] * reach[p, k]
+            c = ox * ox + oy * oy - reach[p, f] * reach[p, f]
             disc = b * b - c
             if disc < 0.0:
                 stepped[p, k] = False
@@ -341,8 +347,9 @@ def step_platforms(
             big = -(b + math.copysign(math.sqrt(disc), b if b != 0.0 else 1.0))
             step = c / big if big != 0.0 else 0.0
             px, py = px + step * ux, py + step * uy
-            positions[p, k, 0], positions[p, k, 1] = px, py
-            motion[k] = abs(step) + half_diagonal * abs(heading[p, k] - heading[p, k - 1])
+            if f % substeps == 0:
+                positions[p, k, 0], positions[p, k, 1] = px, py
+            motion[k] += abs(step) + half_diagonal * abs(heading[p, f] - heading[p, f - 1])
         if edges.shape[0] == 0:
             continue
         for k in range(count):
@@ -361,7 +368,8 @@ def step_platforms(
             if not near:
                 continue
             hits[p, k] = _footprint_hits(
-                positions[p, k, 0], positions[p, k, 1], heading[p, k], half_length + grow,
+                positions[p, k, 0], positions[p, k, 1], heading[p, k * substeps],
+                half_length + grow,
                 half_width + grow, edges, scale,
             )  # fmt: skip
     return positions, stepped, hits
@@ -372,18 +380,20 @@ def general_population(
     k: Constants, times: np.ndarray, ee_pos: np.ndarray, ee_vel: np.ndarray,
     ee_acc: np.ndarray, heading_start: np.ndarray, shoulder_start: np.ndarray,
     basis: np.ndarray, x: np.ndarray, half_diagonal: float, bound_scale: float,
-    via_z: np.ndarray, via_basis: np.ndarray,
+    via_z: np.ndarray, via_basis: np.ndarray, substeps: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """general.GeneralMotion.rollout's figures, one individual at a time: the same arithmetic.
 
-    times: (S,) the sample grid (s); ee_pos, ee_vel, ee_acc: (S, 3) the path there;
-    heading_start, shoulder_start: (3,) value, rate, acceleration at t = 0; basis: (3, K, S)
-    the shape bumps and their two derivatives; x: (P, 2 + 2K) genes; via_z: (N,) the path's
-    height at the via-points k.via_times, via_basis: (K, N) the bumps there. Returns cost
+    times: (F,) the platform's sub-step grid (s), every ``substeps``-th point a sample;
+    ee_pos, ee_vel, ee_acc: (F, 3) the path there;
+    heading_start, shoulder_start: (3,) value, rate, acceleration at t = 0; basis: (3, K, F)
+    the shape bumps and their two derivatives there; x: (P, 2 + 2K) genes; via_z: (N,) the
+    path's height at the via-points k.via_times, via_basis: (K, N) the bumps there. Returns cost
     (P,) (inf where invalid), valid, violation, total torque and the sum of w over the
     via-points (P,).
     """
-    pop, count = x.shape[0], times.shape[0]
+    pop, fine_count = x.shape[0], times.shape[0]
+    count = (fine_count - 1) // substeps + 1
     terms = basis.shape[1]
     l4, l5, l6, branch = k.l4, k.l5, k.l6, k.branch
     cost = np.empty(pop)
@@ -392,13 +402,13 @@ def general_population(
     total = np.empty(pop)
     w_sum = np.empty(pop)
     coeffs = np.empty(6)
-    th = np.empty((3, count))
-    sh = np.empty((3, count))
-    el = np.empty((3, count))
-    rho = np.empty((3, count))
-    elbow_ok = np.empty(count, dtype=np.bool_)
-    heading = np.empty((1, count))
-    reach = np.empty((1, count))
+    th = np.empty((3, fine_count))
+    sh = np.empty((3, fine_count))
+    el = np.empty((3, fine_count))
+    rho = np.empty((3, fine_count))
+    elbow_ok = np.empty(fine_count, dtype=np.bool_)
+    heading = np.empty((1, fine_count))
+    reach = np.empty((1, fine_count))
     q, qd, qdd, tau = np.empty(6), np.empty(6), np.empty(6), np.empty(5)
     for p in range(pop):
         for joint in range(2):
@@ -406,7 +416,7 @@ def general_population(
             out = th if joint == 0 else sh
             _quintic(start[0], x[p, joint], k.duration, start[2], 0.0, start[1], coeffs)
             first = 2 + joint * terms
-            for i in range(count):
+            for i in range(fine_count):
                 a, b, c = _quintic_at(coeffs, times[i])
                 for j in range(terms):
                     amplitude = x[p, first + j]
@@ -425,7 +435,7 @@ def general_population(
             reach_via = l5 * math.cos(th5) + l6 * math.cos(th5 + elbow)
             w_via += abs(l5 * l6 * math.sin(elbow) * reach_via)
         w_sum[p] = w_via
-        for i in range(count):
+        for i in range(fine_count):
             # elbow_from_height (eq 45) and reach_profile
             th5, th5_d, th5_dd = sh[0, i], sh[1, i], sh[2, i]
             z, z_d, z_dd = ee_pos[i, 2], ee_vel[i, 2], ee_acc[i, 2]
@@ -452,18 +462,19 @@ def general_population(
             heading[0, i], reach[0, i] = th[0, i], rho[0, i]
         platform, stepped, hits = step_platforms(
             k.start_xy, heading, ee_pos[:, :2], reach, k.obstacles, k.half_length,
-            k.half_width, k.margin, half_diagonal,
+            k.half_width, k.margin, half_diagonal, substeps,
         )  # fmt: skip
         bad_total = 0.0
         effort_total = 0.0
         deficit_total = 0.0
         previous_effort = 0.0
         previous_deficit = 0.0
-        for i in range(count):
+        for n in range(count):
+            i = n * substeps  # the sample's index on the sub-step grid
             t_h, t_hd, t_hdd = th[0, i], th[1, i], th[2, i]
             r, r_d, r_dd = rho[0, i], rho[1, i], rho[2, i]
             # platform_speed (eq 46)
-            px, py = platform[0, i, 0], platform[0, i, 1]
+            px, py = platform[0, n, 0], platform[0, n, 1]
             ex, ey = ee_pos[i, 0], ee_pos[i, 1]
             evx, evy = ee_vel[i, 0], ee_vel[i, 1]
             eax, eay = ee_acc[i, 0], ee_acc[i, 1]
@@ -509,9 +520,9 @@ def general_population(
                 finite = finite and math.isfinite(tau[m])
             bad = 0.0
             bad += 0.0 if elbow_ok[i] else 1.0
-            bad += 0.0 if stepped[0, i] else 1.0
+            bad += 0.0 if stepped[0, n] else 1.0
             bad += 0.0 if speed_ok else 1.0
-            bad += 1.0 if hits[0, i] else 0.0
+            bad += 1.0 if hits[0, n] else 0.0
             if finite:
                 excess = 0.0
                 for m in range(3):
@@ -530,8 +541,8 @@ def general_population(
                 effort += tau[m] * tau[m]
             w = abs(l5 * l6 * math.sin(el[0, i]) * r)
             deficit = k.max_manipulability - w
-            if i > 0:
-                h = times[i] - times[i - 1]
+            if n > 0:
+                h = times[i] - times[i - substeps]
                 effort_total += h * (effort + previous_effort) / 2.0
                 deficit_total += h * (deficit + previous_deficit) / 2.0
             previous_effort, previous_deficit = effort, deficit
@@ -974,10 +985,10 @@ def warm_up() -> None:
     footprints_collide(np.zeros((1, 2)), np.zeros(1), 0.7, 0.5, edges)
     general_population(
         k, times, ee, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3), np.array([0.5, 0, 0]),
-        np.zeros((3, 1, 3)), np.zeros((1, 4)), 0.86, 0.1, ee[:, 2], np.zeros((1, 3)),
+        np.zeros((3, 1, 3)), np.zeros((1, 4)), 0.86, 0.1, ee[:, 2], np.zeros((1, 3)), 1,
     )  # fmt: skip
     step_platforms(np.zeros(2), np.zeros((1, 3)), ee[:, :2], np.ones((1, 3)), edges, 0.7, 0.5,
-                   0.05, 0.86)  # fmt: skip
+                   0.05, 0.86, 1)  # fmt: skip
     actuator_torques(k, np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 6)))
     generalized_forces(k, np.zeros((1, 6)), np.zeros((1, 6)), np.zeros((1, 6)))
 

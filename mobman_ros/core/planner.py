@@ -111,9 +111,6 @@ def publication_problems(problem: PlanningProblem, plan: Plan) -> list[str]:
 # Candidates the optimizer keeps for the sampled checks, and how many of them are tried.
 CANDIDATES_KEPT = 60
 CANDIDATES_TRIED = 25
-# The general method scores every gate inside the search, so its best is checked first and
-# only a few runners-up after it (README, "Model decisions").
-CANDIDATES_TRIED_GENERAL = 5
 
 
 def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> list[Candidate]:
@@ -125,8 +122,8 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
     """
     if len(candidates) <= 1:
         return candidates
-    if problem.general is not None:  # no regenerations; the best should pass
-        return candidates[:CANDIDATES_TRIED_GENERAL]
+    if problem.general is not None:  # no regenerations: best first, in cost order
+        return candidates[:CANDIDATES_TRIED]
     repaired = problem.evaluate(np.array([c.x for c in candidates])).repaired
     rest = sorted(range(1, len(candidates)), key=lambda i: (repaired[i] > 0, i))
     return [candidates[i] for i in [0, *rest][:CANDIDATES_TRIED]]

@@ -92,6 +92,9 @@ def test_parameters_from_the_file_are_in_effect(planner, config_dir, params_from
     values = params_from_file(config_dir / "planner.yaml", NODE)
     got = planner.get_parameters(NODE, list(values))
     for name, value in values.items():
+        if isinstance(value, float) and math.isnan(value):  # .nan: automatic
+            assert math.isnan(got[name]), name
+            continue
         assert (list(got[name]) if isinstance(value, list) else got[name]) == value, name
     response = planner.trigger(f"/{NODE}/replan")
     assert not response.success and "no valid path" in response.message
@@ -253,7 +256,11 @@ def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
     stamps = {cv.time_ns(m.header.stamp) for m in parts.values()}
     assert len(stamps) == 1  # all four parts share the plan's stamp
 
-    expected = plan_scenario(scenario.with_changes(obstacles=(polygon,))).plan
+    # the node's template: the general method with automatic goals (config/planner.yaml)
+    node_template = scenario.with_changes(
+        obstacles=(polygon,), method="general", goal_heading=None, goal_shoulder=None
+    )
+    expected = plan_scenario(node_template).plan
     arm = cv.joint_trajectory_arrays(parts["arm_trajectory"], ARM_JOINT_NAMES)
     wheels = cv.joint_trajectory_arrays(parts["wheel_trajectory"], WHEEL_JOINT_NAMES)
     base = cv.base_trajectory_arrays(parts["base_trajectory"])

@@ -309,7 +309,11 @@ def run_fuzz(count, seed, start_node, probe_for, figures, config_dir, name, big_
         "odom": probe.publisher("odom", Odometry, DEEP),
         "joint_states": probe.publisher("joint_states", JointState, DEEP),
     }
-    scenario = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
+    # config/planner.yaml is the paper's mixed scenario planned by the general method with
+    # automatic goals (README, "Model decisions")
+    scenario = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml").with_changes(
+        method="general", goal_heading=None, goal_shoulder=None
+    )
     expected = plan_scenario(scenario).plan
 
     # warm-up: the paper path (loads the compiled kernels), then the baseline memory

@@ -57,6 +57,8 @@ SHOULDER_SHAPE_SPAN = 0.6
 # within 0.08 mm of the unicycle integral of its own speed and heading on the paper scenarios
 # (1 step: 0.5 to 0.9 mm, enough for the fake robot's executed slip to exceed 1 mm/s).
 PLATFORM_SUBSTEPS = 4
+# The search's joint bounds are the robot's less this on each side, rad (see __init__).
+BOUND_MARGIN = 0.05
 # Weights of the violation measure: joint-bound excess per 0.1 rad, torque excess per bound.
 BOUND_SCALE = 0.1
 
@@ -165,7 +167,10 @@ class GeneralMotion:
             ]
         )
         self._limits = np.asarray(self.robot.torque_limits, float)
-        self._arm_limits = self.robot.arm_joint_limits
+        # the search keeps BOUND_MARGIN inside the joint bounds: a plan at a bound leaves a
+        # handover from it no room to turn (the start state fixes the first samples)
+        limits = np.asarray(self.robot.arm_joint_limits, float)
+        self._arm_limits = limits + np.array([BOUND_MARGIN, -BOUND_MARGIN])
         r = self.robot
         self._half_diagonal = 0.5 * float(np.hypot(r.platform_length, r.platform_width))
         self._edges = kernels.obstacle_edges(problem.obstacles.polygons)
@@ -300,8 +305,14 @@ class GeneralMotion:
             return m.cost, m.valid, m.violation, m.total_torque, m.manipulability_sum
         from mobman_ros.core.problem import _kernel_constants
 
+        constants = self.__dict__.get("_constants")
+        if constants is None:
+            constants = _kernel_constants(self.problem)._replace(
+                bounds=np.ascontiguousarray(self._arm_limits)
+            )
+            self._constants = constants
         cost, valid, violation, total, w_sum = kernels.general_population(
-            _kernel_constants(self.problem),
+            constants,
             self.fine_times,
             *(np.ascontiguousarray(a) for a in self.ee_fine),
             np.array(self.start_heading, dtype=float),
@@ -351,7 +362,8 @@ class GeneralMotion:
                 found.append(
                     (
                         over.sum() * (1 + excess),
-                        f"{name} beyond its bounds [{lo:.2f}, {hi:.2f}] rad by {excess:.2f} rad "
+                        f"{name} beyond [{lo:.2f}, {hi:.2f}] rad (its bounds less "
+                        f"{BOUND_MARGIN:g} rad) by {excess:.2f} rad "
                         f"{span(over)}",
                     )
                 )

@@ -2,27 +2,49 @@
 
 A plan normally starts at rest (MODEL.md). When a new path arrives while the robot is
 executing, the new plan starts at a *handover* time in the near future, from the state the
-running plan will have then: its ``q``, ``qd`` and ``qdd``. The encoded joints start with
-those rates and accelerations (``StartState.heading_rate`` ... ``shoulder_acceleration``;
-the general method's base quintics take all three), and the end-effector path starts with
-the current end-effector velocity and acceleration (``Scenario.start_ee_velocity``,
-``start_ee_acceleration``), so positions, velocities, accelerations and hence torques are
-continuous across the switch.
+running plan will have then: its positions, velocities and accelerations (``q, qd, qdd``),
+so positions, velocities and torques are continuous across the switch.
+
+Where the path's first point is away from the end effector, the general method *joins* it:
+the plan first runs a smooth blend, the quintic of eqs 29-39 in each coordinate
+(:func:`~mobman_ros.core.trajectories.join_coefficients`), from where the end effector is,
+with its velocity and acceleration, onto the path's first point, where the path starts as
+requested (from rest, its stamps shifted); position, velocity and acceleration are
+continuous at both ends of the join. The join takes :func:`join_duration` seconds,
+added to the path's time. The paper's method keeps its old join: the current end-effector
+position is prefixed to the path, and its cubic spline turns a corner there.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from mobman_ros.core.kinematics import ee_velocity, forward_kinematics
+from mobman_ros.core.errors import JoinError
+from mobman_ros.core.kinematics import ee_acceleration, ee_velocity, forward_kinematics
 from mobman_ros.core.plan import Plan
-from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.scenario import Scenario, StartState
-from mobman_ros.core.trajectories import interpolate_quintic
+from mobman_ros.core.trajectories import (
+    JOIN_MATCHED_ORDER,
+    SmoothPath,
+    interpolate_quintic,
+    join_coefficients,
+    polynomial_derivatives,
+)
 
-# A path whose first point is farther than this from the current end-effector is joined to
-# it by prefixing the current end-effector position, m.
+# A path whose first point is at most this far from the current end effector starts there
+# (its first point is replaced by the end effector's position); farther, it is joined, m.
 JOIN_TOLERANCE = 0.01
+# The farthest first point that is joined; beyond it the request is refused (JoinError), m.
+MAX_JOIN_DISTANCE = 1.0
+# The join's end-effector speed and acceleration bounds (see join_duration): m/s, m/s^2.
+JOIN_SPEED = 0.5
+JOIN_ACCELERATION = 1.0
+# The join's duration is one of MIN_JOIN_DURATION * JOIN_DURATION_STEP^k, k = 0..
+# JOIN_DURATION_STEPS - 1 (s), the bounds checked on JOIN_SAMPLES samples of the join.
+MIN_JOIN_DURATION = 0.5
+JOIN_DURATION_STEP = 1.05
+JOIN_DURATION_STEPS = 120
+JOIN_SAMPLES = 200
 
 
 def state_at(plan: Plan, elapsed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -31,37 +53,36 @@ def state_at(plan: Plan, elapsed: float) -> tuple[np.ndarray, np.ndarray, np.nda
     return q[0], qd[0], qdd[0]
 
 
-def ee_acceleration(
-    robot: RobotParams, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
-) -> np.ndarray:
-    """End-effector acceleration (..., 3) in ``map`` (m/s^2) from ``q, qd, qdd`` (..., 6).
+def join_duration(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray], proper: SmoothPath
+) -> float:
+    """Seconds of the join from ``start`` (position, velocity, acceleration (3,)) onto
+    ``proper``'s start, on the grid MIN_JOIN_DURATION * JOIN_DURATION_STEP^k.
 
-    The time derivative of :func:`~mobman_ros.core.kinematics.ee_velocity` (eqs 43-45):
-    with ``phi = theta3 + theta4`` and ``rho`` the arm's horizontal reach,
-    ``x_e = x + cos(phi) rho``, ``y_e = y + sin(phi) rho``, ``z_e = l4 + l5 sin(theta5) +
-    l6 sin(theta5 + theta6)``.
+    The shortest whose peak end-effector speed stays within the speed cap (JOIN_SPEED, or
+    1.25 x the start speed in motion when that is larger) and whose peak acceleration stays
+    within JOIN_ACCELERATION; if none keeps both (a fast start must brake onto the path's
+    first point), the one of least peak acceleration among those within the speed cap, else
+    the one of least peak speed. Whether the whole-body motion is feasible is the planner's
+    to find: this never refuses.
     """
-    l5, l6 = robot.upper_arm_length, robot.forearm_length
-    phi, phi_d = q[..., 2] + q[..., 3], qd[..., 2] + qd[..., 3]
-    phi_dd = qdd[..., 2] + qdd[..., 3]
-    th5, th5_d, th5_dd = q[..., 4], qd[..., 4], qdd[..., 4]
-    th56, th56_d = q[..., 4] + q[..., 5], qd[..., 4] + qd[..., 5]
-    th56_dd = qdd[..., 4] + qdd[..., 5]
-    c5, s5, c56, s56 = np.cos(th5), np.sin(th5), np.cos(th56), np.sin(th56)
-    rho = l5 * c5 + l6 * c56
-    rho_d = -l5 * s5 * th5_d - l6 * s56 * th56_d
-    rho_dd = -l5 * (c5 * th5_d**2 + s5 * th5_dd) - l6 * (c56 * th56_d**2 + s56 * th56_dd)
-    c, s = np.cos(phi), np.sin(phi)
-    radial = rho_dd - rho * phi_d**2
-    tangential = 2 * rho_d * phi_d + rho * phi_dd
-    return np.stack(
-        (
-            qdd[..., 0] + c * radial - s * tangential,
-            qdd[..., 1] + s * radial + c * tangential,
-            l5 * (c5 * th5_dd - s5 * th5_d**2) + l6 * (c56 * th56_dd - s56 * th56_d**2),
-        ),
-        axis=-1,
-    )
+    end = [d[0] for d in proper.derivatives(np.array([0.0]), JOIN_MATCHED_ORDER)]
+    speed_cap = max(JOIN_SPEED, 1.25 * float(np.linalg.norm(start[1])))
+    s = np.linspace(0.0, 1.0, JOIN_SAMPLES)
+    durations = MIN_JOIN_DURATION * JOIN_DURATION_STEP ** np.arange(JOIN_DURATION_STEPS)
+    speeds, accelerations = np.empty(durations.size), np.empty(durations.size)
+    for k, duration in enumerate(durations):
+        coefficients = join_coefficients(start, end, float(duration))
+        _, vel, acc = polynomial_derivatives(coefficients.T[None], (s * duration)[:, None, None], 2)
+        speeds[k] = np.linalg.norm(vel, axis=-1).max()
+        accelerations[k] = np.linalg.norm(acc, axis=-1).max()
+    speed_ok = speeds <= speed_cap
+    if not np.any(speed_ok):
+        return float(durations[int(np.argmin(speeds))])
+    gentle = speed_ok & (accelerations <= JOIN_ACCELERATION)
+    if np.any(gentle):
+        return float(durations[int(np.argmax(gentle))])
+    return float(durations[int(np.argmin(np.where(speed_ok, accelerations, np.inf)))])
 
 
 def scenario_from_state(
@@ -73,50 +94,76 @@ def scenario_from_state(
     duration: float | None = None,
     qdd: np.ndarray | None = None,
 ) -> Scenario:
-    """A scenario that starts at robot state ``q`` (6,), rates ``qd`` and accelerations
-    ``qdd`` (6,) (both default at rest: zeros).
+    """A scenario that starts at robot state ``q`` (6,) with rates ``qd`` and ``qdd`` (6,)
+    (default: at rest). The elbow branch is the current one.
 
-    The path is ``waypoints`` (K, 3), with the current end-effector position prefixed when it
-    is more than JOIN_TOLERANCE from the first waypoint (stamps, when given, are then shifted
-    so the join takes the time of one average segment). The elbow branch is the current one.
-    In motion the start state carries the heading's and shoulder's rates and accelerations,
-    and the scenario the end-effector velocity and acceleration, so the new plan continues
-    the running one in ``q``, ``qd`` and ``qdd``.
+    The path is ``waypoints`` (K, 3) with optional stamps ``times`` (K,) (or the template's
+    duration, or ``duration``, s). A first point within JOIN_TOLERANCE of the end effector is
+    replaced by its position. Farther: the general method joins the path (module docstring;
+    the scenario's ``join_duration``, added to the path's time; JoinError beyond
+    MAX_JOIN_DISTANCE), the paper's method prefixes the end-effector position (stamps, when
+    given, shifted so that the prefix takes the time of one average segment). A single
+    waypoint is the straight line to it from the end effector, in the path's time.
     """
     q = np.asarray(q, dtype=float)
     qd = np.zeros(6) if qd is None else np.asarray(qd, dtype=float)
     qdd = np.zeros(6) if qdd is None else np.asarray(qdd, dtype=float)
+    moving = bool(np.any(np.abs(qd) > 1e-9))
+    if not moving:
+        qd, qdd = np.zeros(6), np.zeros(6)
     points = np.atleast_2d(np.asarray(waypoints, dtype=float))
-    here = forward_kinematics(template.robot, q)
-    if points.size == 0 or np.linalg.norm(points[0] - here) > JOIN_TOLERANCE:
-        if times is not None and len(times) > 0:
-            times = np.asarray(times, dtype=float)
-            step = (times[-1] - times[0]) / max(len(times) - 1, 1) if len(times) > 1 else 1.0
-            times = np.concatenate(([times[0] - step], times))
-        points = np.vstack((here, points)) if points.size else here[None, :]
+    times = None if times is None or len(times) == 0 else np.asarray(times, dtype=float)
+    duration = template.duration if duration is None else duration
+    robot = template.robot
+    here = forward_kinematics(robot, q)
+    velocity = ee_velocity(robot, q, qd)
+    acceleration = ee_acceleration(robot, q, qd, qdd)
+    join = 0.0
+    far = points.size == 0 or np.linalg.norm(points[0] - here) > JOIN_TOLERANCE
+    if template.method == "paper" or points.shape[0] < 2:
+        if far:
+            if times is not None:
+                step = (times[-1] - times[0]) / max(len(times) - 1, 1) if len(times) > 1 else 1.0
+                times = np.concatenate(([times[0] - step], times))
+            points = np.vstack((here, points)) if points.size else here[None, :]
+        else:
+            points = points.copy()
+            points[0] = here
+    elif far:
+        distance = float(np.linalg.norm(points[0] - here))
+        if distance > MAX_JOIN_DISTANCE:
+            raise JoinError(
+                f"the path starts {distance:.3f} m from the end effector at "
+                f"{np.round(here, 3).tolist()}; at most {MAX_JOIN_DISTANCE:.2f} m can be "
+                "joined: start the path nearer the end effector"
+            )
+        proper_times = None if times is None else times - times[0]
+        proper_duration = duration if times is None else float(proper_times[-1])
+        proper = SmoothPath(points, proper_duration, proper_times, np.zeros(3), np.zeros(3))
+        join = join_duration((here, velocity, acceleration), proper)
+        points = np.vstack((here, points))
+        if times is not None:
+            times = np.concatenate(([0.0], join + proper_times))
+        duration = join + proper_duration
     else:
         points = points.copy()
         points[0] = here
-    moving = bool(np.any(np.abs(qd) > 1e-9) or np.any(np.abs(qdd) > 1e-9))
     start = StartState(
         x=float(q[0]),
         y=float(q[1]),
         heading=float(q[2]),
         elbow="up" if q[5] <= 0 else "down",
-        heading_rate=float(qd[2]) if moving else 0.0,
-        shoulder_rate=float(qd[4]) if moving else 0.0,
-        heading_acceleration=float(qdd[2]) if moving else 0.0,
-        shoulder_acceleration=float(qdd[4]) if moving else 0.0,
+        heading_rate=float(qd[2]),
+        shoulder_rate=float(qd[4]),
+        heading_acceleration=float(qdd[2]),
+        shoulder_acceleration=float(qdd[4]),
     )
-    robot = template.robot
-    rest = (0.0, 0.0, 0.0)
-    velocity = tuple(ee_velocity(robot, q, qd).tolist()) if moving else rest
-    acceleration = tuple(ee_acceleration(robot, q, qd, qdd).tolist()) if moving else rest
     return template.with_changes(
         waypoints=points,
         times=times,
-        duration=template.duration if duration is None else duration,
+        duration=duration,
         start=start,
-        start_ee_velocity=velocity,
-        start_ee_acceleration=acceleration,
+        start_ee_velocity=tuple(velocity.tolist()),
+        start_ee_acceleration=tuple(acceleration.tolist()),
+        join_duration=join,
     )

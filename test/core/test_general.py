@@ -15,9 +15,9 @@ import pytest
 
 from mobman_ros.core import kernels
 from mobman_ros.core.general import shape_basis
-from mobman_ros.core.handover import ee_acceleration, scenario_from_state, state_at
+from mobman_ros.core.handover import scenario_from_state, state_at
 from mobman_ros.core.invariants import plan_violations
-from mobman_ros.core.kinematics import ee_velocity, manipulability
+from mobman_ros.core.kinematics import ee_acceleration, ee_velocity, manipulability
 from mobman_ros.core.optimizers.base import Evaluation
 from mobman_ros.core.optimizers.genetic import fitness
 from mobman_ros.core.planner import plan_scenario

@@ -27,7 +27,8 @@ sequence per request index so a request does not depend on how many came before)
   direction; one that touches the start footprint grown by 0.3 m is drawn again.
 
 **Classes.** *Planned*: a plan came back and it passes every invariant
-(:func:`~mobman_ros.core.invariants.plan_violations`, the publication check); *refused*:
+(``planner.publication_problems``: ``invariants.plan_violations`` with the exact derivative
+checks on the problem's resampling, as the planner checks before publishing); *refused*:
 the core raised one of its documented input errors before searching (an exact check:
 a start or path out of reach, the start on an obstacle); *failed*: anything else.
 Per method: counts, planning time (median, p95), the torque step at handovers (largest
@@ -48,12 +49,10 @@ import numpy as np
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.handover import scenario_from_state, state_at
-from mobman_ros.core.invariants import DERIVATIVE_FRACTION, plan_violations
 from mobman_ros.core.kinematics import forward_kinematics, manipulability
-from mobman_ros.core.planner import build_plan, plan_scenario
+from mobman_ros.core.planner import plan_scenario, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
-from mobman_ros.core.trajectories import sample_times
 
 SEED = 9
 COUNT = 300
@@ -74,12 +73,23 @@ class Request:
 
     index: int
     kind: str  # "rest" or "motion"
-    scenario: Scenario
+    scenario: Scenario  # as the general method plans it (the paper's: :meth:`for_method`)
     running_tau: np.ndarray | None
     waypoints: int
     length: float
     timed: bool
     obstacles: int
+    state: tuple  # (template, q, points, times, qd, qdd, duration) for scenario_from_state
+
+    def for_method(self, method: str) -> Scenario:
+        """The request as ``method`` plans it: the planner node's ``scenario_from_state``
+        with that method (the general method joins a path away from the end effector, the
+        paper's prefixes the end effector's position)."""
+        template, q, points, times, qd, qdd, duration = self.state
+        return scenario_from_state(
+            template.with_changes(method=method), q, points, times, qd=qd, qdd=qdd,
+            duration=duration,
+        )  # fmt: skip
 
 
 def _template() -> Scenario:
@@ -179,10 +189,12 @@ def _request(rng: np.random.Generator, index: int, q: np.ndarray, qd, qdd, kind,
     times, duration = _timing(rng, ee, points, timed)
     obstacles = _obstacles(rng, q, np.vstack((ee, points)), int(rng.integers(0, 4)))
     template = template.with_changes(obstacles=obstacles, name=f"robustness_{index}")
-    scenario = scenario_from_state(
-        template, q, points, times, qd=qd, qdd=qdd, duration=duration if times is None else None
+    state = (template, q, points, times, qd, qdd, duration if times is None else None)
+    request = Request(
+        index, kind, template, tau, count, length, times is not None, len(obstacles), state
     )
-    return Request(index, kind, scenario, tau, count, length, times is not None, len(obstacles))
+    request.scenario = request.for_method("general")
+    return request
 
 
 def _running_plan(rng: np.random.Generator):
@@ -221,40 +233,6 @@ def requests(count: int = COUNT, seed: int = SEED) -> list[Request]:
     return out
 
 
-def exact_derivative_problems(problem: PlanningProblem, x: np.ndarray) -> list[str]:
-    """MODEL.md's derivative invariant on the motion of parameters x: ``qd`` and ``qdd``
-    against central differences of ``q`` and ``qd`` on a resampling at ``output_dt / 10``
-    (the same motion, the platform stepped on the finer grid), within
-    ``invariants.DERIVATIVE_FRACTION`` of their peak (+ 1e-3)."""
-    s = problem.scenario
-    fine = sample_times(s.duration, s.output_dt / 10)
-    motion = problem.sample(x, fine)
-    out = []
-    for name, value, rate in (("qd", motion.q, motion.qd), ("qdd", motion.qd, motion.qdd)):
-        numeric = np.gradient(value, fine, axis=0, edge_order=2)
-        scale = np.max(np.abs(rate), axis=0) + 1e-3
-        error = float((np.abs(numeric - rate)[1:-1] / scale).max())
-        if error > DERIVATIVE_FRACTION:
-            out.append(f"{name} off its numerical derivative by {error:.1%} at output_dt / 10")
-    return out
-
-
-def _passes_with_exact_derivatives(problem: PlanningProblem, result) -> bool:
-    """Whether the search's best passes every invariant once the derivative check is
-    MODEL.md's (at output_dt / 10) instead of main's central difference at output_dt."""
-    best = result.optimizer.candidates[0]
-    plan = build_plan(problem, best, [])
-    moving = np.asarray(problem.scenario.start_ee_velocity)
-    others = [
-        p
-        for p in plan_violations(plan, problem.robot, problem.q0, problem.obstacles, moving)
-        if "numerical derivative" not in p
-    ]
-    return not others and plan.metrics["feasible"] and not exact_derivative_problems(
-        problem, best.x
-    )
-
-
 def _sampled_cost(problem: PlanningProblem, plan) -> float:
     """Eq 21 by the trapezoid rule over the published samples."""
     s = problem.scenario
@@ -268,10 +246,10 @@ def _sampled_cost(problem: PlanningProblem, plan) -> float:
 
 def classify(request: Request, method: str) -> dict:
     """Plan one request with one method and class the outcome."""
-    scenario = request.scenario.with_changes(method=method)
     row: dict = {"index": request.index, "kind": request.kind, "method": method}
     started, cpu = time.perf_counter(), time.process_time()
     try:
+        scenario = request.for_method(method)
         problem = PlanningProblem(scenario)
         result = plan_scenario(scenario, problem=problem)
     except PlanningInputError as exc:
@@ -282,12 +260,9 @@ def classify(request: Request, method: str) -> dict:
     row["rejected"] = result.rejected
     if result.plan is None:
         row.update(outcome="failed", reason=result.message)
-        if _cause(result.message) == "derivative check at output_dt only":
-            row["exact"] = _passes_with_exact_derivatives(problem, result)
         return row
     plan = result.plan
-    moving = np.asarray(scenario.start_ee_velocity)
-    problems = plan_violations(plan, problem.robot, problem.q0, problem.obstacles, moving)
+    problems = publication_problems(problem, plan)  # every invariant, as the planner checks
     if problems:
         row.update(outcome="failed", reason="; ".join(problems))
         return row
@@ -308,16 +283,17 @@ def classify(request: Request, method: str) -> dict:
     return row
 
 
+CAUSES = ("no feasible motion found", "samples do not resolve the motion", "other")
+
+
 def _cause(reason: str) -> str:
-    """A failure's class: main's derivative check at output_dt (first order at the path's
-    knots, every other check passing), an empty search, or anything else."""
+    """A failure's class: an empty search, the resolution check (the published samples do
+    not resolve the motion: README, "Invariant tolerances"), or anything else."""
     if reason.startswith("no feasible motion"):
-        return "no feasible motion found"
-    first = reason.split("(first: ", 1)[-1].rstrip(")")
-    parts = [p for p in first.split("; ") if p]
-    if parts and all("disagrees with the numerical derivative" in p for p in parts):
-        return "derivative check at output_dt only"
-    return "other"
+        return CAUSES[0]
+    if "changes faster than its" in reason:
+        return CAUSES[1]
+    return CAUSES[2]
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -334,17 +310,14 @@ def _summary(rows: list[dict]) -> dict:
         by_kind[kind] = {
             k: sum(r["outcome"] == k for r in sub) for k in ("planned", "refused", "failed")
         }
-    causes = {"derivative check at output_dt only": 0, "no feasible motion found": 0, "other": 0}
+    causes = dict.fromkeys(CAUSES, 0)
     for r in rows:
         if r["outcome"] == "failed":
             causes[_cause(r["reason"])] += 1
-    exact = outcomes["planned"] + sum(bool(r.get("exact")) for r in rows)
     return {
         "requests": len(rows),
         **outcomes,
         "failure_causes": causes,
-        "planned_with_exact_derivatives": exact,
-        "exact_of_feasible": exact / feasible if feasible else math.nan,
         "by_kind": by_kind,
         "planned_of_feasible": outcomes["planned"] / feasible if feasible else math.nan,
         "time_median_ms": float(np.median(times) * 1e3) if times.size else math.nan,
@@ -399,24 +372,23 @@ def render(block: dict) -> list[str]:
         f"{block['timed']} timed, {block['obstacles']} obstacles in all), GA "
         f"{ga['population_size']} x {ga['generations']}",
         "",
-        "| method | planned | refused up front | failed | planned of feasible | with "
-        "MODEL.md's derivative check | failed: derivative check at output_dt only / empty "
-        "search / other | at rest planned/failed | in motion planned/failed | median | p95 | "
+        "| method | planned | refused up front | failed | planned of feasible | failed: empty "
+        "search / samples do not resolve the motion / other | at rest planned/failed | "
+        "in motion planned/failed | median | p95 | "
         "CPU median | CPU p95 | "
         "best rejected by the publication check | largest torque step at a handover | "
         "published vs eq-21 cost over the samples |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
-        "| --- | --- |",
+        "| --- |",
     ]
     for method, m in block["methods"].items():
         rest, motion = m["by_kind"]["rest"], m["by_kind"]["motion"]
         causes = m["failure_causes"]
         lines.append(
             f"| {method} | {m['planned']} | {m['refused']} | {m['failed']} | "
-            f"{100 * m['planned_of_feasible']:.1f}% | {m['planned_with_exact_derivatives']} "
-            f"({100 * m['exact_of_feasible']:.1f}%) | "
-            f"{causes['derivative check at output_dt only']} / "
-            f"{causes['no feasible motion found']} / {causes['other']} | "
+            f"{100 * m['planned_of_feasible']:.1f}% | "
+            + " / ".join(str(causes[c]) for c in CAUSES)
+            + " | "
             f"{rest['planned']}/{rest['failed']} | "
             f"{motion['planned']}/{motion['failed']} | {m['time_median_ms']:.0f} ms | "
             f"{m['time_p95_ms']:.0f} ms | {m['cpu_median_ms']:.0f} ms | "

@@ -44,10 +44,12 @@ from mobman_ros.core.inverse_kinematics import (
     yaw_profile,
 )
 from mobman_ros.core.kinematics import manipulability_of
-from mobman_ros.core.trajectories import Profile, evaluate_quintic, quintic_coefficients
+from mobman_ros.core.trajectories import Profile
 
 # Interior shape bumps per encoded joint.
 SHAPE_TERMS = 3
+# Shortest time the start state's own motion may take to die out (the settle gene), s.
+MIN_SETTLE = 0.3
 # Half width of the heading goal's box around the automatic goal, rad.
 GOAL_HEADING_SPAN = 0.5 * np.pi
 # Bounds of the bump amplitudes, rad (heading, shoulder).
@@ -70,7 +72,40 @@ def gene_names(terms: int = SHAPE_TERMS) -> tuple[str, ...]:
         "shoulder_goal",
         *(f"heading_shape_{k + 1}" for k in range(terms)),
         *(f"shoulder_shape_{k + 1}" for k in range(terms)),
+        "settle_time",
     )
+
+
+def goal_profile(duration: float, t: np.ndarray) -> Profile:
+    """The quintic smoothstep ``10 s^3 - 15 s^4 + 6 s^5``, ``s = t / T``, and its rates:
+    0 to 1 from rest to rest with zero acceleration at both ends (eqs 29-39's quintic)."""
+    u = np.asarray(t, float) / duration
+    return (
+        u**3 * (10 - 15 * u + 6 * u * u),
+        30 * u * u * (1 - u) ** 2 / duration,
+        60 * u * (1 - u) * (1 - 2 * u) / duration**2,
+    )
+
+
+def start_profile(
+    rate: float, acceleration: float, settle: np.ndarray, t: np.ndarray
+) -> Profile:
+    """The start state's own motion, ``(v0 t + a0 t^2 / 2) w(t / tau)``, and its rates.
+
+    rate v0, acceleration a0 at t = 0; settle tau: (P,) s; t: (S,). ``w(s) = 1 - (35 s^4 -
+    84 s^5 + 70 s^6 - 20 s^7)`` on [0, 1), 0 after: 1 with three zero derivatives at 0, 0
+    with three zero derivatives at 1, so the term starts with exactly ``v0`` and ``a0`` and
+    is gone (C3) after ``tau``. Returns three (P, S) arrays (rad, rad/s, rad/s^2).
+    """
+    tau = np.asarray(settle, float)[:, None]
+    t = np.asarray(t, float)[None, :]
+    u = np.clip(t / tau, 0.0, 1.0)
+    inside = t < tau
+    w = np.where(inside, 1 - u**4 * (35 - 84 * u + 70 * u * u - 20 * u**3), 0.0)
+    w_1 = np.where(inside, -140 * u**3 * (1 - u) ** 3 / tau, 0.0)
+    w_2 = np.where(inside, -420 * u * u * (1 - u) ** 2 * (1 - 2 * u) / tau**2, 0.0)
+    p, p_1, p_2 = rate * t + 0.5 * acceleration * t * t, rate + acceleration * t, acceleration
+    return p * w, p_1 * w + p * w_1, p_2 * w + 2 * p_1 * w_1 + p * w_2
 
 
 def refine(times: np.ndarray, substeps: int) -> np.ndarray:
@@ -156,6 +191,7 @@ class GeneralMotion:
                 s_lo,
                 *([-HEADING_SHAPE_SPAN] * terms),
                 *([-SHOULDER_SHAPE_SPAN] * terms),
+                min(MIN_SETTLE, s.duration),
             ]
         )
         self.upper = np.array(
@@ -164,6 +200,7 @@ class GeneralMotion:
                 s_hi,
                 *([HEADING_SHAPE_SPAN] * terms),
                 *([SHOULDER_SHAPE_SPAN] * terms),
+                s.duration,
             ]
         )
         self._limits = np.asarray(self.robot.torque_limits, float)
@@ -175,6 +212,8 @@ class GeneralMotion:
         self._half_diagonal = 0.5 * float(np.hypot(r.platform_length, r.platform_width))
         self._edges = kernels.obstacle_edges(problem.obstacles.polygons)
         self._basis_stack = np.ascontiguousarray(np.stack(self.basis_fine))
+        self._sigma_fine = np.ascontiguousarray(np.stack(goal_profile(s.duration, self.fine_times)))
+        self._sigma_via = np.ascontiguousarray(goal_profile(s.duration, problem.via_times)[0])
 
     def initial_guesses(self) -> np.ndarray:
         """Seeds (M, D) for the search: the neutral motion (heading to the box's centre,
@@ -185,6 +224,7 @@ class GeneralMotion:
         rows = np.zeros((3, self.lower.size))
         rows[:, 0] = centre + np.array([0.0, 0.5, -0.5])
         rows[:, 1] = shoulder
+        rows[:, -1] = 0.5 * (self.lower[-1] + self.upper[-1])
         return np.clip(rows, self.lower, self.upper)
 
     # -- encoded joints ----------------------------------------------------------------
@@ -200,13 +240,17 @@ class GeneralMotion:
             times, basis = self.problem.via_times, self.via_basis
         elif fine:
             times, basis = self.fine_times, self.basis_fine
+        k = self.terms
+        sigma = goal_profile(T, times)
         out = []
         for goal, amplitudes, (q0, v0, a0) in (
-            (x[:, 0], x[:, 2 : 2 + self.terms], self.start_heading),
-            (x[:, 1], x[:, 2 + self.terms :], self.start_shoulder),
+            (x[:, 0], x[:, 2 : 2 + k], self.start_heading),
+            (x[:, 1], x[:, 2 + k : 2 + 2 * k], self.start_shoulder),
         ):
-            coeffs = quintic_coefficients(q0, goal, T, a0, 0.0, v0)
-            base = evaluate_quintic(coeffs[:, None, :], times[None, :])
+            own = start_profile(v0, a0, x[:, -1], times)
+            span = (goal - q0)[:, None]
+            base = (q0 + span * sigma[0], span * sigma[1] + own[1], span * sigma[2] + own[2])
+            base = (base[0] + own[0], base[1], base[2])
             out.append(tuple(b + amplitudes @ phi for b, phi in zip(base, basis, strict=True)))
         return out[0], out[1]
 
@@ -324,6 +368,8 @@ class GeneralMotion:
             np.ascontiguousarray(self.via_ee_z[0]),
             np.ascontiguousarray(self.via_basis[0]),
             self.substeps,
+            self._sigma_fine,
+            self._sigma_via,
         )
         return cost, valid, violation, total, w_sum
 

@@ -375,12 +375,26 @@ def step_platforms(
     return positions, stepped, hits
 
 
+@_jit(inline=True)
+def _start_motion(rate: float, acc: float, settle: float, t: float) -> tuple[float, float, float]:
+    """general.start_profile at one time: ``(v0 t + a0 t^2 / 2) w(t / settle)`` and rates."""
+    if t >= settle:
+        return 0.0, 0.0, 0.0
+    u = t / settle
+    w = 1.0 - u**4 * (35.0 - 84.0 * u + 70.0 * u * u - 20.0 * u**3)
+    w_1 = -140.0 * u**3 * (1.0 - u) ** 3 / settle
+    w_2 = -420.0 * u * u * (1.0 - u) ** 2 * (1.0 - 2.0 * u) / (settle * settle)
+    p, p_1 = rate * t + 0.5 * acc * t * t, rate + acc * t
+    return p * w, p_1 * w + p * w_1, acc * w + 2.0 * p_1 * w_1 + p * w_2
+
+
 @_jit
 def general_population(
     k: Constants, times: np.ndarray, ee_pos: np.ndarray, ee_vel: np.ndarray,
     ee_acc: np.ndarray, heading_start: np.ndarray, shoulder_start: np.ndarray,
     basis: np.ndarray, x: np.ndarray, half_diagonal: float, bound_scale: float,
-    via_z: np.ndarray, via_basis: np.ndarray, substeps: int,
+    via_z: np.ndarray, via_basis: np.ndarray, substeps: int, sigma: np.ndarray,
+    via_sigma: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """general.GeneralMotion.rollout's figures, one individual at a time: the same arithmetic.
 
@@ -388,7 +402,10 @@ def general_population(
     ee_pos, ee_vel, ee_acc: (F, 3) the path there;
     heading_start, shoulder_start: (3,) value, rate, acceleration at t = 0; basis: (3, K, F)
     the shape bumps and their two derivatives there; x: (P, 2 + 2K) genes; via_z: (N,) the
-    path's height at the via-points k.via_times, via_basis: (K, N) the bumps there. Returns cost
+    path's height at the via-points k.via_times, via_basis: (K, N) the bumps there; sigma:
+    (3, F) general.goal_profile on the grid, via_sigma: (N,) its value at the via-points (the
+    encoded joints are general.GeneralMotion.encoded: start value, goal step, the start
+    state's own motion dying out within the settle gene x[:, -1], shape bumps). Returns cost
     (P,) (inf where invalid), valid, violation, total torque and the sum of w over the
     via-points (P,).
     """
@@ -401,7 +418,6 @@ def general_population(
     violation = np.empty(pop)
     total = np.empty(pop)
     w_sum = np.empty(pop)
-    coeffs = np.empty(6)
     th = np.empty((3, fine_count))
     sh = np.empty((3, fine_count))
     el = np.empty((3, fine_count))
@@ -411,13 +427,18 @@ def general_population(
     reach = np.empty((1, fine_count))
     q, qd, qdd, tau = np.empty(6), np.empty(6), np.empty(6), np.empty(5)
     for p in range(pop):
+        tau_s = x[p, 2 + 2 * terms]
         for joint in range(2):
             start = heading_start if joint == 0 else shoulder_start
             out = th if joint == 0 else sh
-            _quintic(start[0], x[p, joint], k.duration, start[2], 0.0, start[1], coeffs)
+            span = x[p, joint] - start[0]
             first = 2 + joint * terms
             for i in range(fine_count):
-                a, b, c = _quintic_at(coeffs, times[i])
+                a = start[0] + span * sigma[0, i]
+                b = span * sigma[1, i]
+                c = span * sigma[2, i]
+                own = _start_motion(start[1], start[2], tau_s, times[i])
+                a, b, c = a + own[0], b + own[1], c + own[2]
                 for j in range(terms):
                     amplitude = x[p, first + j]
                     a += amplitude * basis[0, j, i]
@@ -426,7 +447,8 @@ def general_population(
                 out[0, i], out[1, i], out[2, i] = a, b, c
         w_via = 0.0  # the paper's figure: w at the via-points (shoulder and elbow only)
         for i in range(k.via_times.shape[0]):
-            th5, _, _ = _quintic_at(coeffs, k.via_times[i])
+            th5 = shoulder_start[0] + (x[p, 1] - shoulder_start[0]) * via_sigma[i]
+            th5 += _start_motion(shoulder_start[1], shoulder_start[2], tau_s, k.via_times[i])[0]
             for j in range(terms):
                 th5 += x[p, 2 + terms + j] * via_basis[j, i]
             sine = min(max((via_z[i] - l4 - l5 * math.sin(th5)) / l6, -1.0), 1.0)
@@ -985,7 +1007,8 @@ def warm_up() -> None:
     footprints_collide(np.zeros((1, 2)), np.zeros(1), 0.7, 0.5, edges)
     general_population(
         k, times, ee, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3), np.array([0.5, 0, 0]),
-        np.zeros((3, 1, 3)), np.zeros((1, 4)), 0.86, 0.1, ee[:, 2], np.zeros((1, 3)), 1,
+        np.zeros((3, 1, 3)), np.zeros((1, 5)), 0.86, 0.1, ee[:, 2], np.zeros((1, 3)), 1,
+        np.zeros((3, 3)), np.zeros(3),
     )  # fmt: skip
     step_platforms(np.zeros(2), np.zeros((1, 3)), ee[:, :2], np.ones((1, 3)), edges, 0.7, 0.5,
                    0.05, 0.86, 1)  # fmt: skip

@@ -309,9 +309,6 @@ def test_a_handover_continues_q_and_qd(general, running, elapsed, joined):
     np.testing.assert_allclose(result.plan.qd[0], qd, atol=1e-9)
 
 
-@pytest.mark.xfail(reason="the encoded heading and shoulder quintics start with their genes' "
-                          "accelerations, not the running plan's (issue 9 item 4, branch search)",
-                   strict=False)  # fmt: skip
 def test_a_handover_continues_qdd(general, running):
     q, qd, qdd = state_at(running, 2.0)
     scenario = scenario_from_state(general, q, np.array([[-1.5, 1.8, 1.6]]), qd=qd, qdd=qdd)

@@ -63,7 +63,7 @@ def test_published_cost_is_the_optimisers_and_eq_21_over_the_published_samples(p
 def test_published_cost_never_exceeds_the_historys_best(planned):
     _, result = planned
     if result.rejected:
-        pytest.skip("the publication check rejected the best (main's derivative check)")
+        pytest.skip("the publication check rejected the best")
     best = min(r.best_so_far for r in result.optimizer.history if np.isfinite(r.best_so_far))
     assert result.plan.metrics["cost"] <= best * (1 + 1e-12)
 
@@ -156,64 +156,31 @@ def test_handover_continues_q_qd_and_the_encoded_accelerations(elapsed):
     np.testing.assert_allclose(
         scenario.start_ee_acceleration, ee_acceleration(template.robot, q, qd, qdd), atol=1e-12
     )
-    from mobman_ros.core.planner import build_plan
 
     problem = PlanningProblem(scenario)
     result = plan_scenario(scenario, problem=problem)
-    assert result.optimizer.candidates, result.message
-    # (main's output_dt derivative check may reject it; the motion is the search's best)
-    plan = result.plan or build_plan(problem, result.optimizer.candidates[0], [])
+    assert result.feasible, result.message
+    plan = result.plan
     np.testing.assert_allclose(plan.q[0], q, atol=1e-9)
     np.testing.assert_allclose(plan.qd[0], qd, atol=1e-9)
-    # the encoded joints continue in acceleration; the derived ones follow from the path's
-    # start acceleration (Scenario.start_ee_acceleration, honoured by the C4 path)
-    np.testing.assert_allclose(plan.qdd[0, [2, 4]], qdd[[2, 4]], atol=1e-9)
-
-
-class _StartAccelerationPath:
-    """A path that starts with the scenario's end-effector acceleration: the scenario's own
-    path plus ``delta * h(t)``, ``h = t^2 / 2 (1 - t / 0.5)^5`` on [0, 0.5 s] (h(0) = h'(0)
-    = 0, h''(0) = 1, C4 at 0.5 s). Stands in for the C4 join of issue 9 item 1 here."""
-
-    def __init__(self, base, start_acceleration, blend=0.5):
-        self.base, self.blend = base, blend
-        self.delta = np.asarray(start_acceleration) - base.sample(np.array([0.0]))[2][0]
-
-    def sample(self, t):
-        pos, vel, acc = self.base.sample(t)
-        t = np.asarray(t, float)
-        u = np.clip(1.0 - t / self.blend, 0.0, None)
-        h = t**2 / 2 * u**5
-        h1 = t * u**5 - 5 / (2 * self.blend) * t**2 * u**4
-        h2 = u**5 - 10 / self.blend * t * u**4 + 10 / self.blend**2 * t**2 * u**3
-        d = self.delta
-        return pos + h[:, None] * d, vel + h1[:, None] * d, acc + h2[:, None] * d
+    # every joint continues in acceleration (the path starts with start_ee_acceleration)
+    np.testing.assert_allclose(plan.qdd[0], qdd, atol=1e-8)
 
 
 @pytest.mark.parametrize("elapsed", [0.7, 1.9, 3.4])
-def test_handover_is_continuous_in_qdd_and_torque_on_a_path_with_the_start_acceleration(
-    elapsed, monkeypatch
-):
+def test_handover_is_continuous_in_qdd_and_torque(elapsed):
     from mobman_ros.core.dynamics import actuator_torques
-    from mobman_ros.core.planner import build_plan
-    from mobman_ros.core.scenario import Scenario
 
     template = load_scenario("config/scenarios/paper_mixed.yaml").with_changes(method="general")
     running = plan_scenario(template).plan
-    own_path = Scenario.path
-    monkeypatch.setattr(
-        Scenario,
-        "path",
-        property(lambda s: _StartAccelerationPath(own_path.fget(s), s.start_ee_acceleration)),
-    )
-    q, qd, qdd = state_at(running, elapsed)
+    q, qd, qdd = state_at(running, elapsed)  # sample times: the running plan's exact state
     scenario = scenario_from_state(
         template, q, np.array([[-1.5, 1.8, 1.6]]), qd=qd, qdd=qdd, duration=4.0
     )
     problem = PlanningProblem(scenario)
     result = plan_scenario(scenario, problem=problem)
-    # (main's output_dt derivative check may reject the blend; the motion is the search's)
-    plan = result.plan or build_plan(problem, result.optimizer.candidates[0], [])
+    assert result.feasible, result.message
+    plan = result.plan
     np.testing.assert_allclose(plan.q[0], q, atol=1e-9)
     np.testing.assert_allclose(plan.qd[0], qd, atol=1e-9)
     np.testing.assert_allclose(plan.qdd[0], qdd, atol=1e-8)

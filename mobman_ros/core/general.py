@@ -184,10 +184,12 @@ class GeneralMotion:
             start.shoulder_acceleration,
         )
         (s_lo, s_hi) = problem.robot.arm_joint_limits[1]
-        centre = problem.goal_heading
+        # the heading goal's box spans the automatic goal and the start heading, +-SPAN
+        centre, here = problem.goal_heading, float(problem.q0[2])
+        low, high = min(centre, here), max(centre, here)
         self.lower = np.array(
             [
-                centre - GOAL_HEADING_SPAN,
+                low - GOAL_HEADING_SPAN,
                 s_lo,
                 *([-HEADING_SHAPE_SPAN] * terms),
                 *([-SHOULDER_SHAPE_SPAN] * terms),
@@ -196,7 +198,7 @@ class GeneralMotion:
         )
         self.upper = np.array(
             [
-                centre + GOAL_HEADING_SPAN,
+                high + GOAL_HEADING_SPAN,
                 s_hi,
                 *([HEADING_SHAPE_SPAN] * terms),
                 *([SHOULDER_SHAPE_SPAN] * terms),
@@ -220,7 +222,7 @@ class GeneralMotion:
         shoulder held at its start value, no shape terms) and that motion with the heading
         goal turned by +-0.5 rad."""
         shoulder = float(np.clip(self.start_shoulder[0], self.lower[1], self.upper[1]))
-        centre = 0.5 * (self.lower[0] + self.upper[0])
+        centre = self.problem.goal_heading
         rows = np.zeros((3, self.lower.size))
         rows[:, 0] = centre + np.array([0.0, 0.5, -0.5])
         rows[:, 1] = shoulder

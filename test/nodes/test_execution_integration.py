@@ -68,7 +68,8 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     np.testing.assert_allclose(qd, expected.qd, atol=1e-6)
     wheels = cv.joint_trajectory_arrays(parts["wheel_trajectory"], WHEEL_JOINT_NAMES)
     np.testing.assert_allclose(wheels.effort, expected.tau[:, :2], atol=1e-4)
-    assert float(values["total_torque"]) == pytest.approx(expected.metrics["total_torque"], 1e-6)
+    # the status prints 6 significant digits (1e-5 relative at 10,000 N^2 m^2 s)
+    assert float(values["total_torque"]) == pytest.approx(expected.metrics["total_torque"], 1e-5)
 
     done = cv.status_values(graph.robot_event("done", values["plan"]))
     assert float(done["ee_error_max_m"]) < 0.01

@@ -9,6 +9,8 @@ and the shared ``/diagnostics`` names every status by its node's fully qualified
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -97,7 +99,8 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         )
         # the files applied under the namespace (a node-name key would leave the defaults)
         planner = graph.get_parameters(f"{ns[1:]}/{sn.PLANNER_NODE}", ["start.x", "goal.shoulder"])
-        assert planner == {"start.x": 3.163, "goal.shoulder": 0.9}
+        assert planner["start.x"] == 3.163  # and goal.shoulder .nan (automatic): from the file
+        assert math.isnan(planner["goal.shoulder"])
         robot = graph.get_parameters(f"{ns[1:]}/{sn.FAKE_ROBOT_NODE}", ["initial.x", "initial.ee"])
         assert robot["initial.x"] == 3.163 and list(robot["initial.ee"]) == [2.0, 0.0, 1.0]
 

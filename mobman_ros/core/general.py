@@ -6,20 +6,24 @@ ranked on the 20 via-points while the plan is published at ``output_dt``. The ge
 (``Scenario.method == "general"``, the default) changes the parameterisation and the grid,
 and keeps the model, the dynamics, eq 21 and every MODEL.md invariant:
 
-- **Genes** ``x = [heading_goal, shoulder_goal, heading_1..K, shoulder_1..K]`` (rad). Each
-  encoded joint is a *base quintic* (eqs 29-39) from the start state (value, rate and
-  acceleration at t = 0: zeros at rest, the running plan's in a handover) to the free goal
-  value at T with zero rate and acceleration, plus K interior *shape bumps*
-  ``a_k phi((t - c_k) / w)``, ``phi(s) = (1 - s^2)^5`` on ``|s| < 1`` (C4: value and four
-  derivatives vanish at the support's ends), centres ``c_k = (k + 1) T / (K + 1)``, half
-  width ``w = T / (K + 1)``; the first and last bump end exactly at 0 and T, so the start
-  state and the rest at the end are untouched. The heading goal's box is the automatic goal
-  (direction of travel, or ``goal.heading`` when given) +- ``GOAL_HEADING_SPAN``; the
-  shoulder goal's box is the shoulder's joint bounds.
+- **Genes** ``x = [heading_goal, shoulder_goal, heading_1..K, shoulder_1..K, settle]``
+  (rad; settle in s). Each encoded joint is its start value, plus the step to its free goal
+  by the quintic smoothstep over T (:func:`goal_profile`: eqs 29-39's quintic from rest to
+  rest), plus the start state's own motion ``(v0 t + a0 t^2 / 2) w(t / settle)``
+  (:func:`start_profile`: v0, a0 the rate and acceleration at t = 0, zeros at rest, the
+  running plan's in a handover; gone after ``settle``, so a fast start can brake quickly),
+  plus K interior *shape bumps* ``a_k phi((t - c_k) / w)``, ``phi(s) = (1 - s^2)^5`` on
+  ``|s| < 1`` (C4: value and four derivatives vanish at the support's ends), centres
+  ``c_k = (k + 1) T / (K + 1)``, half width ``w = T / (K + 1)``; the first and last bump end
+  exactly at 0 and T, so the start state and the rest at the end are untouched. The heading
+  goal's box spans the automatic goal (direction of travel, or ``goal.heading`` when given)
+  and the start heading, widened by ``GOAL_HEADING_SPAN`` on both sides; the shoulder goal's
+  box is the shoulder's joint bounds (the search holds every joint ``BOUND_MARGIN`` inside).
 - **Grid.** Every individual is evaluated on the published sample times (every
-  ``output_dt``): the platform steps along its heading sample to sample exactly as the
-  published plan does, so the published plan *is* the evaluated motion and its cost (eq 21,
-  trapezoid rule over the published samples) is the optimiser's.
+  ``output_dt``): the platform steps along its heading (``PLATFORM_SUBSTEPS`` steps per
+  sample) exactly as the published plan does, so the published plan *is* the evaluated
+  motion and its cost (eq 21, trapezoid rule over the published samples) is the
+  optimiser's.
 - **Feasibility inside the search.** Joint bounds, torque bounds (hard), eq-45 reach, the
   forearm and along-heading conditions, the platform step and collisions of the footprint
   grown by ``safety_margin`` plus half the largest motion of any footprint point between
@@ -218,9 +222,9 @@ class GeneralMotion:
         self._sigma_via = np.ascontiguousarray(goal_profile(s.duration, problem.via_times)[0])
 
     def initial_guesses(self) -> np.ndarray:
-        """Seeds (M, D) for the search: the neutral motion (heading to the box's centre,
-        shoulder held at its start value, no shape terms) and that motion with the heading
-        goal turned by +-0.5 rad."""
+        """Seeds (M, D) for the search: the neutral motion (heading to the automatic goal,
+        shoulder held at its start value, no shape terms, settle time mid-box) and that
+        motion with the heading goal turned by +-0.5 rad."""
         shoulder = float(np.clip(self.start_shoulder[0], self.lower[1], self.upper[1]))
         centre = self.problem.goal_heading
         rows = np.zeros((3, self.lower.size))

@@ -78,9 +78,16 @@ PLANNER_PLANNING = StatusName(PLANNER_NODE, "planning")  # progress and outcome 
 PLANNER_INPUTS = StatusName(PLANNER_NODE, "inputs")  # paths, obstacles, robot state heard
 PLANNER_ROBOT_STATE = StatusName(PLANNER_NODE, "robot state")  # robot state it cannot use
 PLANNER_STATE = StatusName(PLANNER_NODE, "state")  # the 1 Hz heartbeat
+PLANNER_SAFETY = StatusName(PLANNER_NODE, "safety")  # safety decisions (msg_docs/safety.md)
 ROBOT_EXECUTION = StatusName(FAKE_ROBOT_NODE, "execution")  # the fake robot's plan events
 
-PLANNER_STATUSES = (PLANNER_PLANNING, PLANNER_INPUTS, PLANNER_ROBOT_STATE, PLANNER_STATE)
+PLANNER_STATUSES = (
+    PLANNER_PLANNING,
+    PLANNER_INPUTS,
+    PLANNER_ROBOT_STATE,
+    PLANNER_STATE,
+    PLANNER_SAFETY,
+)
 ROBOT_STATUSES = (ROBOT_EXECUTION,)
 
 

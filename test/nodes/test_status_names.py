@@ -70,7 +70,7 @@ def test_the_module_imports_no_ros(repo_root: Path) -> None:
 # in a docstring, which names a status between backticks).
 STATUS_LITERAL = re.compile(
     r"""[fr]?["'](?:/?[\w/]*)?(?:mobman_(?:planner|fake_robot|recorder)|(?:\{[^}]*\}/?)+): """
-    r"(?:planning|inputs|robot state|state|execution)\b"
+    r"(?:planning|inputs|robot state|state|execution|safety)\b"
 )
 
 

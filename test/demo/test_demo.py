@@ -115,8 +115,12 @@ def test_ctrl_c_stops_every_node_and_leaves_a_valid_bag(
         t["topic_metadata"]["name"]: t["message_count"]
         for t in metadata["topics_with_message_count"]
     }
-    assert _counts_mcap(bag) == listed
-    assert _counts_rosbags(bag) == listed
+    # a topic the recorder subscribed to but never heard (no plan yet when the signal came)
+    # is listed with 0 messages; a reader that counts messages cannot see it
+    assert _counts_mcap(bag) == {k: v for k, v in listed.items() if v}
+    assert {k: v for k, v in _counts_rosbags(bag).items() if v} == {
+        k: v for k, v in listed.items() if v
+    }
     if signum == signal.SIGINT:
         assert listed.get("/arm_trajectory", 0) >= 1
     logs = {p.name: p.read_text(errors="replace") for p in tmp_path.glob("*_logs/*.log")}

@@ -1,8 +1,11 @@
 """Plan a scenario: up-front checks, optimizer over the problem, then a checked plan.
 
 Requests that no motion can satisfy are refused before any search (:mod:`feasibility`).
-The optimizer ranks individuals on the via-points (the paper's method). The best
-candidates are then sampled every ``output_dt`` and checked against every MODEL.md
+Method "paper": the optimizer ranks individuals on the via-points (the paper's method).
+Method "general": it ranks them on the published sample grid with every publication gate
+scored inside the search (:mod:`mobman_ros.core.general`), so the sampled plan is the
+optimised motion and its cost the optimiser's. Either way the best candidates are then
+sampled every ``output_dt`` and checked against every MODEL.md
 invariant (derivatives on the problem's own resampling of the motion, hard joint and torque
 bounds); the first that passes becomes the plan, so a published plan is always valid. When
 none passes, :class:`Failure` says why in the request's terms.
@@ -61,7 +64,8 @@ class PlanResult:
 
     plan: the checked plan, or None when no candidate passed (``message`` says why, in the
     request's terms, and ``failure`` is the typed reason); wall_time_s: optimizer plus
-    sampling time.
+    sampling time; rejected: how many of the optimizer's candidates the publication check
+    rejected before the published one (0: its best was published).
     """
 
     plan: Plan | None
@@ -69,6 +73,7 @@ class PlanResult:
     optimizer: OptimizerResult
     wall_time_s: float
     failure: Failure | None = None
+    rejected: int = 0
 
     @property
     def feasible(self) -> bool:
@@ -171,6 +176,8 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
     """
     if len(candidates) <= 1:
         return candidates
+    if problem.general is not None:  # no regenerations: best first, in cost order
+        return candidates[:CANDIDATES_TRIED]
     repaired = problem.evaluate(np.array([c.x for c in candidates])).repaired
     rest = sorted(range(1, len(candidates)), key=lambda i: (repaired[i] > 0, i))
     return [candidates[i] for i in [0, *rest][:CANDIDATES_TRIED]]
@@ -194,6 +201,8 @@ def plan_scenario(
     run = OPTIMIZERS[optimizer]
     hooks = {"on_generation": on_generation, "should_stop": should_stop, "keep": CANDIDATES_KEPT}
     if optimizer == "genetic":
+        if problem.general is not None:
+            hooks["initial"] = problem.general.initial_guesses()
         result = run(problem, scenario.ga, **hooks)
     else:
         result = run(problem, seed=scenario.ga.seed, **hooks)
@@ -201,24 +210,36 @@ def plan_scenario(
         failure = Failure(FailureKind.CANCELLED)
         return PlanResult(None, "cancelled", result, time.perf_counter() - started, failure)
     first: tuple[Plan, list[str]] | None = None
+    rejected = 0
     for candidate in checking_order(problem, result.candidates):
         plan = build_plan(problem, candidate, result.history)
         problems = publication_problems(problem, plan, start_rates)
         if not problems:
-            return PlanResult(plan, "ok", result, time.perf_counter() - started)
+            elapsed = time.perf_counter() - started
+            return PlanResult(plan, "ok", result, elapsed, rejected=rejected)
         first = first or (plan, problems)
+        rejected += 1
     if first is None:
         message = (
             f"no feasible motion found in {result.evaluations} evaluations: every individual "
             "broke a joint bound, needed a sideways step or collided"
         )
         failure = Failure(FailureKind.NO_FEASIBLE_MOTION)
-        hint = _goal_hint(problem)
-        if hint:
-            message += f"; {hint}"
+        _, closest = problem.closest
+        if problem.general is not None and closest is not None:
+            # the general method's goals are genes: what its closest motion breaks instead
+            message = (
+                f"no feasible motion found in {result.evaluations} evaluations; the closest "
+                "one breaks: " + "; ".join(problem.general.explain(closest))
+            )
+        else:
+            hint = _goal_hint(problem)
+            if hint:
+                message += f"; {hint}"
     else:
         failure, message = explain(problem, *first)
-    return PlanResult(None, message, result, time.perf_counter() - started, failure)
+    elapsed = time.perf_counter() - started
+    return PlanResult(None, message, result, elapsed, failure, rejected=rejected)
 
 
 def _goal_hint(problem: PlanningProblem) -> str:

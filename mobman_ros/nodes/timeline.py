@@ -81,6 +81,13 @@ class PlanTimeline:
             raise LookupError("no plan has been published")
         return record.state(time_ns)
 
+    def acceleration(self, time_ns: int) -> np.ndarray:
+        """``qdd`` (6,) of the robot at ``time_ns`` per the plans (a handover starts from it)."""
+        record = self.active(time_ns)
+        if record is None:
+            raise LookupError("no plan has been published")
+        return state_at(record.plan, (time_ns - record.stamp_ns) / NS)[2]
+
     def schedule(self, time_ns: int) -> list[tuple[PublishedPlan, int, int]]:
         """What the robot executes from ``time_ns`` on: ``(plan, from_ns, to_ns)`` in order,
         each plan from its stamp (or ``time_ns``) until the next one's stamp (or its end)."""

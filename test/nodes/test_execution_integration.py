@@ -58,7 +58,9 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     assert values["start"] == "robot state"
     assert len({cv.time_ns(m.header.stamp) for m in parts.values()}) == 1
     paper = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
-    expected = plan_scenario(paper.with_changes(method="general")).plan  # the node's method
+    # config/planner.yaml: the paper's mixed scenario, general method, automatic goals
+    node_template = paper.with_changes(method="general", goal_heading=None, goal_shoulder=None)
+    expected = plan_scenario(node_template).plan
     t, q, qd, _ = motion(parts)
     # the robot's reported state is the paper start up to float rounding in the messages
     np.testing.assert_allclose(t, expected.t, atol=1e-9)
@@ -66,7 +68,8 @@ def test_the_paper_path_is_planned_from_the_robot_and_executed(graph, config_dir
     np.testing.assert_allclose(qd, expected.qd, atol=1e-6)
     wheels = cv.joint_trajectory_arrays(parts["wheel_trajectory"], WHEEL_JOINT_NAMES)
     np.testing.assert_allclose(wheels.effort, expected.tau[:, :2], atol=1e-4)
-    assert float(values["total_torque"]) == pytest.approx(expected.metrics["total_torque"], 1e-6)
+    # the status prints 6 significant digits (1e-5 relative at 10,000 N^2 m^2 s)
+    assert float(values["total_torque"]) == pytest.approx(expected.metrics["total_torque"], 1e-5)
 
     done = cv.status_values(graph.robot_event("done", values["plan"]))
     assert float(done["ee_error_max_m"]) < 0.01

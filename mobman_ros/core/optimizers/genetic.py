@@ -156,17 +156,39 @@ def encode(
 def fitness(evaluation: Evaluation, penalty_fraction: float) -> np.ndarray:
     """Eq 42: ``F = f_max - f - f_p`` per individual ``(P,)``; 0 for invalid ones.
 
+    When the evaluation grades invalid individuals (``violation``, the general method), an
+    invalid one gets ``F = F_min / 2 / (1 + violation)`` instead, ``F_min`` the least valid
+    F (``1 / (1 + violation)`` when none is valid): below every valid individual, higher the
+    closer it is to feasibility, so selection leads the population back to feasibility.
+
     ``f_max`` is :func:`cost_ceiling` of this population's valid costs (a little above
     the largest, so every valid ``F > 0``); ``f_p = penalty_fraction * f_max`` where a
     torque bound breaks, else 0.
     """
     valid = usable(evaluation)
     f_max = cost_ceiling(evaluation.cost, valid, penalty_fraction)
+    graded = _graded_invalid(evaluation, valid)
     if math.isnan(f_max):
-        return np.zeros(valid.shape)
+        return graded
     penalty = np.where(np.asarray(evaluation.torque_ok, dtype=bool), 0.0, penalty_fraction * f_max)
     cost = np.where(valid, evaluation.cost, 0.0)
-    return np.where(valid, f_max - cost - penalty, 0.0)
+    raw = np.where(valid, f_max - cost - penalty, 0.0)
+    if graded.any():
+        # invalid individuals graded by their violation, all below the least valid F
+        floor = 0.5 * float(raw[valid].min())
+        raw = np.where(valid, raw, floor * graded)
+    return raw
+
+
+def _graded_invalid(evaluation: Evaluation, valid: np.ndarray) -> np.ndarray:
+    """``1 / (1 + violation)`` for the invalid individuals of an evaluation that grades them
+    (``Evaluation.violation``), 0 elsewhere; all zeros when it does not (the paper's rule)."""
+    violation = getattr(evaluation, "violation", None)
+    if violation is None:
+        return np.zeros(valid.shape)
+    violation = np.asarray(violation, dtype=float)
+    ok = ~valid & np.isfinite(violation)
+    return np.where(ok, 1.0 / (1.0 + np.where(ok, violation, 0.0)), 0.0)
 
 
 def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
@@ -297,8 +319,13 @@ def run_genetic(
     on_generation: OnGeneration | None = None,
     should_stop: ShouldStop | None = None,
     keep: int = 10,
+    initial: np.ndarray | None = None,
 ) -> OptimizerResult:
     """Minimise ``objective`` by the paper's GA; reproducible by ``settings.seed``.
+
+    ``initial``: optional (M, D) parameter vectors (M <= population) that replace the
+    first rows of the random initial population, at their nearest fixed-point values (the
+    general method seeds its neutral motion; the paper's method passes none).
 
     ``should_stop()`` is asked before every population evaluation; when it returns
     True the run ends with ``cancelled=True`` and what it has. ``on_generation`` gets
@@ -314,6 +341,9 @@ def run_genetic(
     archive = CandidateArchive(lower.size, keep, settings.penalty_fraction)
     start = time.perf_counter()
     genomes = rng.integers(0, 2, size=(n, lower.size * bits), dtype=np.uint8)
+    if initial is not None and len(initial):
+        seeded = encode(np.asarray(initial, dtype=float)[:n], lower, upper, bits)
+        genomes[: len(seeded)] = seeded
     history = []
     evaluations = 0
     cancelled = False

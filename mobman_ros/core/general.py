@@ -43,9 +43,8 @@ from mobman_ros.core import kernels
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.inverse_kinematics import (
     elbow_from_height,
-    platform_speed,
     reach_profile,
-    yaw_profile,
+    whole_body_state,
 )
 from mobman_ros.core.kinematics import manipulability_of
 from mobman_ros.core.trajectories import Profile
@@ -91,9 +90,7 @@ def goal_profile(duration: float, t: np.ndarray) -> Profile:
     )
 
 
-def start_profile(
-    rate: float, acceleration: float, settle: np.ndarray, t: np.ndarray
-) -> Profile:
+def start_profile(rate: float, acceleration: float, settle: np.ndarray, t: np.ndarray) -> Profile:
     """The start state's own motion, ``(v0 t + a0 t^2 / 2) w(t / tau)``, and its rates.
 
     rate v0, acceleration a0 at t = 0; settle tau: (P,) s; t: (S,). ``w(s) = 1 - (35 s^4 -
@@ -287,27 +284,7 @@ class GeneralMotion:
             for profile in (heading_f, shoulder_f, elbow_f, reach_f)
         )
         elbow_ok = elbow_ok_f[..., ::m]
-        ee_pos, ee_vel, ee_acc = self.ee
-        offset = platform - ee_pos[:, :2]
-        v, v_d, speed_ok = platform_speed(offset, heading, reach, ee_vel[:, :2], ee_acc[:, :2])
-        th, th_d, th_dd = heading
-        u = np.stack((np.cos(th), np.sin(th)), axis=-1)
-        n = np.stack((-np.sin(th), np.cos(th)), axis=-1)
-        platform_vel = v[..., None] * u
-        platform_acc = v_d[..., None] * u + (v * th_d)[..., None] * n
-        yaw = yaw_profile(
-            (platform, platform_vel, platform_acc),
-            (ee_pos[:, :2], ee_vel[:, :2], ee_acc[:, :2]),
-            heading,
-        )
-        q = np.stack((platform[..., 0], platform[..., 1], th, yaw[0], shoulder[0], elbow[0]), -1)
-        qd = np.stack(
-            (platform_vel[..., 0], platform_vel[..., 1], th_d, yaw[1], shoulder[1], elbow[1]), -1
-        )
-        qdd = np.stack(
-            (platform_acc[..., 0], platform_acc[..., 1], th_dd, yaw[2], shoulder[2], elbow[2]),
-            -1,
-        )
+        q, qd, qdd, speed_ok = whole_body_state(platform, heading, shoulder, elbow, reach, self.ee)
         finite = np.all(np.isfinite(q) & np.isfinite(qd) & np.isfinite(qdd), axis=-1)
         tau = torques(self.problem, q, qd, qdd)
         finite &= np.all(np.isfinite(tau), axis=-1)

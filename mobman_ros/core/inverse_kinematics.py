@@ -231,6 +231,46 @@ def yaw_profile(platform: Profile, ee_xy: Profile, heading: Profile) -> Profile:
     return _wrap(direction - th), direction_d - th_d, direction_dd - th_dd
 
 
+def whole_body_state(
+    platform: np.ndarray,
+    heading: Profile,
+    shoulder: Profile,
+    elbow: Profile,
+    reach: Profile,
+    ee: Profile,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``q, qd, qdd`` (..., S, 6) from the platform positions and the arm's profiles.
+
+    platform: (..., S, 2) positions of P (m); heading, shoulder, elbow: profiles (rad); reach:
+    the rho profile (m); ee: the end-effector path's (S, 3) position, velocity and acceleration
+    in ``map``. The platform's rates follow from moving along the heading at the speed that
+    keeps ``|P - E| = rho`` (:func:`platform_speed`), the yaw from closing the triangle
+    (:func:`yaw_profile`). Also returns where that speed is defined (..., S).
+    """
+    ee_pos, ee_vel, ee_acc = ee
+    v, v_d, speed_ok = platform_speed(
+        platform - ee_pos[:, :2], heading, reach, ee_vel[:, :2], ee_acc[:, :2]
+    )
+    th, th_d, th_dd = heading
+    u = np.stack((np.cos(th), np.sin(th)), axis=-1)
+    n = np.stack((-np.sin(th), np.cos(th)), axis=-1)
+    platform_vel = v[..., None] * u
+    platform_acc = v_d[..., None] * u + (v * th_d)[..., None] * n
+    yaw = yaw_profile(
+        (platform, platform_vel, platform_acc),
+        (ee_pos[:, :2], ee_vel[:, :2], ee_acc[:, :2]),
+        heading,
+    )
+    q = np.stack((platform[..., 0], platform[..., 1], th, yaw[0], shoulder[0], elbow[0]), -1)
+    qd = np.stack(
+        (platform_vel[..., 0], platform_vel[..., 1], th_d, yaw[1], shoulder[1], elbow[1]), -1
+    )
+    qdd = np.stack(
+        (platform_acc[..., 0], platform_acc[..., 1], th_dd, yaw[2], shoulder[2], elbow[2]), -1
+    )
+    return q, qd, qdd, speed_ok
+
+
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """Wrap angles to (-pi, pi]."""
     return np.pi - np.mod(np.pi - np.asarray(angle, float), 2 * np.pi)

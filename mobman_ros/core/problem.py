@@ -34,11 +34,10 @@ from mobman_ros.core.inverse_kinematics import (
     advance_platform,
     elbow_branch,
     elbow_from_height,
-    platform_speed,
     reach_profile,
     start_configuration,
     track_platform,
-    yaw_profile,
+    whole_body_state,
 )
 from mobman_ros.core.kinematics import manipulability_of
 from mobman_ros.core.optimizers.base import Evaluation
@@ -411,26 +410,7 @@ class PlanningProblem:
         z = (ee_pos[:, 2], ee_vel[:, 2], ee_acc[:, 2])
         elbow, elbow_ok = elbow_from_height(self.robot, shoulder, z, self.branch)
         reach = reach_profile(self.robot, shoulder, elbow)
-        offset = platform - ee_pos[:, :2]
-        v, v_d, speed_ok = platform_speed(offset, heading, reach, ee_vel[:, :2], ee_acc[:, :2])
-        th, th_d, _ = heading
-        u = np.stack((np.cos(th), np.sin(th)), axis=-1)
-        n = np.stack((-np.sin(th), np.cos(th)), axis=-1)
-        platform_vel = v[..., None] * u
-        platform_acc = v_d[..., None] * u + (v * th_d)[..., None] * n
-        yaw = yaw_profile(
-            (platform, platform_vel, platform_acc),
-            (ee_pos[:, :2], ee_vel[:, :2], ee_acc[:, :2]),
-            heading,
-        )
-        q = np.stack((platform[..., 0], platform[..., 1], th, yaw[0], shoulder[0], elbow[0]), -1)
-        qd = np.stack(
-            (platform_vel[..., 0], platform_vel[..., 1], th_d, yaw[1], shoulder[1], elbow[1]), -1
-        )
-        qdd = np.stack(
-            (platform_acc[..., 0], platform_acc[..., 1], heading[2], yaw[2], shoulder[2], elbow[2]),
-            -1,
-        )
+        q, qd, qdd, speed_ok = whole_body_state(platform, heading, shoulder, elbow, reach, ee)
         lo, hi = self._arm_limits[:, 0], self._arm_limits[:, 1]
         in_bounds = np.all((q[..., 3:] >= lo) & (q[..., 3:] <= hi), axis=-1)
         valid = elbow_ok & speed_ok & in_bounds & np.all(np.isfinite(qdd), axis=-1)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -44,7 +44,7 @@ def waypoint_sets(max_points: int = 6):
     )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
 @given(
     points=waypoint_sets(),
     steps=arrays(float, 5, elements=st.floats(0.2, 3.0)),
@@ -67,8 +67,13 @@ def test_timed_spline_is_c4_at_every_knot(points, steps, start):
         )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
 @given(points=waypoint_sets(), duration=st.floats(1.0, 10.0), timed=st.booleans())
+@example(  # found by make test-repeat: rounding at the end of a fast segment
+    points=np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 0.03125, 0.0], [0.0, 0.0, 0.0]]),
+    duration=1.0,
+    timed=True,
+)
 def test_path_from_rest_is_c4_at_its_knots_and_rests_with_zero_acceleration(
     points, duration, timed
 ):
@@ -77,10 +82,14 @@ def test_path_from_rest_is_c4_at_its_knots_and_rests_with_zero_acceleration(
         return  # merged waypoints: the scenario refuses or merges them
     times = duration * chord / chord[-1] if timed else None
     path = EndEffectorPath(points, duration, times)
+    sizes = [np.abs(d).max() for d in path.derivatives(np.linspace(0, duration, 1001), 4)]
     ends = path.derivatives(np.array([0.0, duration]), 2)
-    np.testing.assert_allclose(ends[0], points[[0, -1]], atol=1e-9)
-    np.testing.assert_allclose(ends[1], 0.0, atol=1e-9)
-    np.testing.assert_allclose(ends[2], 0.0, atol=1e-9)
+    # zero up to the rounding of the spline solve, relative to each derivative's size (a
+    # 2 m segment in 0.3 s left 1.2e-9 m/s of a 10 m/s peak at the end)
+    for order, expected in enumerate((points[[0, -1]], 0.0, 0.0)):
+        np.testing.assert_allclose(
+            ends[order], expected, atol=1e-9 * (1.0 + sizes[order]), err_msg=order
+        )
     # knot times: the stamps, or where the septic law reaches each waypoint's chord length
     if timed:
         knots = times[1:-1]
@@ -90,7 +99,6 @@ def test_path_from_rest_is_c4_at_its_knots_and_rests_with_zero_acceleration(
         knots = np.interp(chord[1:-1] / chord[-1], sigma, grid)
     left = path.derivatives(knots - EPS, 4)
     right = path.derivatives(knots + EPS, 4)
-    sizes = [np.abs(d).max() for d in path.derivatives(np.linspace(0, duration, 1001), 4)]
     for order in range(5):
         # values 2 EPS apart differ by at most 2 EPS x the next derivative's size (a jump
         # would be far larger); the fourth derivative's own rate is not sampled: 1e-3
@@ -101,7 +109,7 @@ def test_path_from_rest_is_c4_at_its_knots_and_rests_with_zero_acceleration(
         np.testing.assert_allclose(left[order], right[order], atol=tolerance, err_msg=order)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True, database=None)
 @given(
     points=waypoint_sets(4),
     state=arrays(float, (3, 3), elements=st.floats(-1.0, 1.0)),

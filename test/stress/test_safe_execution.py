@@ -115,13 +115,24 @@ class Rig:
         )
 
     def restart_robot(self) -> None:
-        """A fresh fake robot at the paper start; returns once the planner hears it there."""
+        """A fresh fake robot at the paper start; returns once the planner hears it there and
+        no plan it published is still under way (a detour of the trial before may run on in
+        the planner's schedule: a path then would be a handover from it)."""
         self.robot.stop()
         self.robot = self._start_robot()
         self.probe.clear("odom")
         self.wait(lambda: self.at_start(), 30.0, "the restarted robot's odom at the start")
         mark = self.mark()
-        self.wait_status(lambda s: cv.status_values(s).get("robot_state") == "fresh", mark, 20.0)
+        self.wait_status(
+            lambda s: (
+                sn.PLANNER_STATE.matches(s.name)
+                and s.message == "idle"
+                and cv.status_values(s).get("robot_state") == "fresh"
+                and cv.status_values(s).get("plan_executing") == "False"
+            ),
+            mark,
+            60.0,
+        )
 
     def at_start(self) -> bool:
         odom = self.probe.messages("odom")
@@ -258,9 +269,7 @@ def square(center: np.ndarray, side: float) -> np.ndarray:
     return np.array([[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]])
 
 
-def draw_trial(
-    rng, t, q, qd, qdd, earliest: float
-) -> tuple[float, float, float, np.ndarray, int]:
+def draw_trial(rng, t, q, qd, qdd, earliest: float) -> tuple[float, float, float, np.ndarray, int]:
     """Drop time (s from the plan's stamp), lead (s), side (m), the square and the draws.
 
     "Ahead by the lead": the square is centred on P's route, at the first point of the route

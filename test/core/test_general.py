@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from mobman_ros.core import kernels
+from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.general import shape_basis
 from mobman_ros.core.handover import scenario_from_state, state_at
 from mobman_ros.core.invariants import plan_violations
@@ -163,26 +164,8 @@ def test_handover_continues_q_qd_and_the_encoded_accelerations(elapsed):
     plan = result.plan
     np.testing.assert_allclose(plan.q[0], q, atol=1e-9)
     np.testing.assert_allclose(plan.qd[0], qd, atol=1e-9)
-    # every joint continues in acceleration (the path starts with start_ee_acceleration)
-    np.testing.assert_allclose(plan.qdd[0], qdd, atol=1e-8)
-
-
-@pytest.mark.parametrize("elapsed", [0.7, 1.9, 3.4])
-def test_handover_is_continuous_in_qdd_and_torque(elapsed):
-    from mobman_ros.core.dynamics import actuator_torques
-
-    template = load_scenario("config/scenarios/paper_mixed.yaml").with_changes(method="general")
-    running = plan_scenario(template).plan
-    q, qd, qdd = state_at(running, elapsed)  # sample times: the running plan's exact state
-    scenario = scenario_from_state(
-        template, q, np.array([[-1.5, 1.8, 1.6]]), qd=qd, qdd=qdd, duration=4.0
-    )
-    problem = PlanningProblem(scenario)
-    result = plan_scenario(scenario, problem=problem)
-    assert result.feasible, result.message
-    plan = result.plan
-    np.testing.assert_allclose(plan.q[0], q, atol=1e-9)
-    np.testing.assert_allclose(plan.qd[0], qd, atol=1e-9)
+    # every joint continues in acceleration (the path starts with start_ee_acceleration),
+    # and so the actuator torques do not step at the switch
     np.testing.assert_allclose(plan.qdd[0], qdd, atol=1e-8)
     torque_step = np.abs(plan.tau[0] - actuator_torques(template.robot, q, qd, qdd)).max()
     assert torque_step < 1e-8  # N m

@@ -9,6 +9,9 @@ own, so nothing shuts the context down under a running thread.
 
 from __future__ import annotations
 
+import faulthandler
+import os
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -26,6 +29,9 @@ from mobman_ros.signals import StopSignals
 # main thread is back in Python, i.e. when a wait for callbacks returns), s.
 SPIN_PERIOD_S = 0.1
 CALLBACK_WAIT_S = 5.0  # for callbacks still running in a MultiThreadedExecutor's pool, s
+# From the stop signal to the end of the shutdown, at most (a hang in DDS destruction is then
+# reported with every thread's stack and exit status 1 instead of hanging forever), s.
+SHUTDOWN_WATCHDOG_S = 15.0
 
 
 def run_node(
@@ -42,6 +48,8 @@ def run_node(
     one FATAL log line and exit code 2.
     """
     stop = StopSignals(raise_=False).install()
+    # SIGUSR1 prints every thread's Python stack to stderr: what a hung node is waiting on.
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: Node | None = None
     executor: Executor | None = None
@@ -59,7 +67,12 @@ def run_node(
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # only when something else shut the context down or raised KeyboardInterrupt
     finally:
+        faulthandler.dump_traceback_later(SHUTDOWN_WATCHDOG_S, exit=True)
         with stop.deferred():
+            if stop.received is not None:
+                rclpy.logging.get_logger(name).info(
+                    f"{signal.Signals(stop.received).name}: shutting down"
+                )
             if node is not None and before_destroy is not None:
                 before_destroy(node)
             if executor is not None:
@@ -69,6 +82,17 @@ def run_node(
                 node.destroy_node()
             rclpy.try_shutdown()
             stop.ignore()
+    _exit_now(0)
+
+
+def _exit_now(code: int) -> None:
+    """End the process at once, after a complete shutdown: the node, the executor and the
+    context are gone and every log line is flushed. What interpreter teardown would add is
+    the DDS library's static destructors, a known place of rare hangs at exit (e.g.
+    eProsima/Fast-DDS#235); an idle fake robot once ran on 20 s after SIGINT in CI."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def _wait_for_callbacks(executor: Executor, timeout_s: float) -> None:

@@ -40,6 +40,8 @@ def assert_clean_exit(process: subprocess.Popen, log: Path, name: str, failures)
     try:
         code = process.wait(STOP_S)
     except subprocess.TimeoutExpired:
+        process.send_signal(signal.SIGUSR1)  # lifecycle.run_node: every thread's stack
+        time.sleep(1.0)
         process.kill()
         process.wait(5)
         pytest.fail(f"{name} still ran {STOP_S} s after the signal:\n{log.read_text()[-3000:]}")

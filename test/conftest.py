@@ -2,10 +2,12 @@
 
 At import (before any test module imports rclpy) this process gets:
 - `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`: no multicast off this machine;
-- its own `ROS_DOMAIN_ID`, always derived from the PID (an inherited value is overridden), so
-  pytest runs started side by side (other engineers, CI, `make test` twice) do not see each
-  other's endpoints. The PID is scrambled by an odd multiplier, so adjacent PIDs land far
-  apart in 1..232; two runs can still share a domain by chance (about 1 in 232);
+- its own `ROS_DOMAIN_ID` (an inherited value is overridden), leased like every domain it
+  hands out: a domain is taken only with an exclusive lock on its file in
+  `$TMPDIR/mobman_ros_domains/`, held until this process ends, so pytest runs side by side
+  (other engineers, CI, `make test` twice, `make test-repeat`) never share one. The search
+  starts at a PID-derived domain (scrambled by an odd multiplier) so that runs rarely probe
+  the same locks;
 - no `ROS_LOCALHOST_ONLY` (deprecated) and no `RMW_IMPLEMENTATION` (only rmw_fastrtps_cpp is
   installed; any other value makes rcl fail);
 - `ROS_LOG_DIR`: kept if set (the Makefile points it at .ros_log/), else a fresh temp dir,
@@ -17,7 +19,7 @@ domain per test) and `make_ros_env` (the factory behind it).
 
 from __future__ import annotations
 
-import itertools
+import fcntl
 import os
 import tempfile
 from collections.abc import Callable
@@ -31,13 +33,31 @@ _DOMAIN_COUNT = DOMAIN_MAX - DOMAIN_MIN + 1
 _PID_SCRAMBLE = 89  # coprime to 232, so the map PID -> base domain is a permutation mod 232
 
 _domain_base = (os.getpid() * _PID_SCRAMBLE) % _DOMAIN_COUNT
-_domain_offsets = itertools.count()
+_domain_next = 0
+_LEASE_DIR = Path(tempfile.gettempdir()) / "mobman_ros_domains"
+_leases: list[int] = []  # open lock files: a lease lasts as long as this process
+LEASED_DOMAINS: list[int] = []  # every domain this process holds, in the order leased
 
 
 def _next_domain_id() -> int:
-    """Next ROS domain of this process: the process's own one first, then the ones after it,
-    wrapping within DOMAIN_MIN..DOMAIN_MAX (distinct for the first 232 calls)."""
-    return DOMAIN_MIN + (_domain_base + next(_domain_offsets)) % _DOMAIN_COUNT
+    """Next ROS domain of this process, leased: the first from the PID-derived one on whose
+    lock file this process gets an exclusive lock (a domain another test process holds is
+    skipped). Distinct for the first 232 calls of all processes together."""
+    global _domain_next
+    _LEASE_DIR.mkdir(exist_ok=True)
+    for _ in range(_DOMAIN_COUNT):
+        domain = DOMAIN_MIN + (_domain_base + _domain_next) % _DOMAIN_COUNT
+        _domain_next += 1
+        fd = os.open(_LEASE_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            continue
+        _leases.append(fd)
+        LEASED_DOMAINS.append(domain)
+        return domain
+    raise RuntimeError(f"every ROS domain {DOMAIN_MIN}..{DOMAIN_MAX} is leased")
 
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

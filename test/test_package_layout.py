@@ -275,6 +275,30 @@ def test_make_ros_env_hands_out_fresh_domains(make_ros_env: Callable[[], dict[st
     assert all(1 <= d <= 232 for d in domains)
 
 
+def test_a_second_test_process_never_gets_a_domain_this_one_holds(
+    make_ros_env: Callable[[], dict[str, str]], repo_root: Path
+) -> None:
+    """Two pytest runs side by side: the domains each leases are disjoint (test/conftest.py),
+    even when both searches start at the same domain."""
+    held = [int(make_ros_env()["ROS_DOMAIN_ID"]) for _ in range(5)]
+    child = (
+        "import importlib.util, sys\n"
+        f"path = {str(repo_root / 'test' / 'conftest.py')!r}\n"
+        "spec = importlib.util.spec_from_file_location('c', path)\n"
+        "c = importlib.util.module_from_spec(spec)\n"
+        "spec.loader.exec_module(c)\n"
+        # start where this process started: every domain it holds is met and must be skipped
+        f"c._domain_base, c._domain_next = {held[0] - 1}, 0\n"
+        "print(*[c._next_domain_id() for _ in range(20)], *c.LEASED_DOMAINS[:1])\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", child], capture_output=True, text=True, timeout=60, check=True
+    )
+    theirs = [int(d) for d in result.stdout.split()]
+    ours = {*held, int(os.environ["ROS_DOMAIN_ID"])}
+    assert len(theirs) == 21 and not set(theirs) & ours, (theirs, ours)
+
+
 def test_ros_env_is_a_copy_with_its_own_domain(ros_env: dict[str, str]) -> None:
     assert ros_env["ROS_DOMAIN_ID"] != os.environ["ROS_DOMAIN_ID"]
     ros_env["MOBMAN_PROBE"] = "1"

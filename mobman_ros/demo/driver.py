@@ -9,14 +9,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PolygonInstanceStamped
 from nav_msgs.msg import Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
+from mobman_ros.nodes.qos import LATCHED
 
-LATCHED = QoSProfile(
-    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-)
 # The planner's outputs that the fake robot and the recorder both subscribe to.
 PLAN_TOPICS = ("arm_trajectory", "wheel_trajectory", "base_trajectory", "planned_path")
 

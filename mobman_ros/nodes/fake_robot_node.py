@@ -20,7 +20,6 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
@@ -34,19 +33,13 @@ from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.execution import Event, ExecutablePlan, PathReference, PlanFollower
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
+from mobman_ros.nodes.qos import EVENTS, LATCHED, LATCHED_IN, STATE
 
 NODE_NAME = sn.FAKE_ROBOT_NODE
 STATUS_NAME = sn.ROBOT_EXECUTION  # published as "<fully qualified node name>: execution"
 STATUS_PERIOD_S = 0.5
 KEEP_STAMPS = 8  # stamps whose parts are kept (the latest received) while the plan completes
 
-LATCHED = QoSProfile(
-    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-)
-LATCHED_IN = QoSProfile(
-    depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-)
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class FakeRobotNode(Node):
@@ -67,11 +60,11 @@ class FakeRobotNode(Node):
         )
         self._parts: dict[int, dict[str, object]] = {}
         self._started: set[int] = set()
-        self._joint_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
-        self._odom_pub = self.create_publisher(Odometry, "odom", STATE_QOS)
-        self._ee_pub = self.create_publisher(PoseStamped, "ee_pose", STATE_QOS)
+        self._joint_pub = self.create_publisher(JointState, "joint_states", STATE)
+        self._odom_pub = self.create_publisher(Odometry, "odom", STATE)
+        self._ee_pub = self.create_publisher(PoseStamped, "ee_pose", STATE)
         self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STATE_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", EVENTS)
         self.create_subscription(
             JointTrajectory, "arm_trajectory", guarded(self._on_arm, self.get_logger()), LATCHED_IN
         )

@@ -34,12 +34,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import (
-    DurabilityPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_profile_sensor_data,
-)
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -67,6 +62,7 @@ from mobman_ros.nodes.parameters import (
     planner_settings,
     planner_specs,
 )
+from mobman_ros.nodes.qos import EVENTS, LATCHED, REQUESTS, STOP_ANNOUNCEMENTS
 from mobman_ros.nodes.safety import Action, SafetyMonitor, StopRecord, Verdict
 from mobman_ros.nodes.safety_parameters import safety_settings, safety_specs
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
@@ -93,13 +89,6 @@ HEARTBEAT_PERIOD_S = 1.0
 # 100 Hz path storm (~/replan p50 1 s); at 0.5 ms, p99 50 ms (test/stress/test_replan_storm).
 GIL_SWITCH_INTERVAL_S = 0.0005
 
-LATCHED = QoSProfile(
-    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-)
-VOLATILE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-STOP_ANNOUNCEMENTS = QoSProfile(
-    depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-)
 
 
 @dataclass(frozen=True)
@@ -170,13 +159,13 @@ class PlannerNode(Node):
         self._base_pub = self.create_publisher(MultiDOFJointTrajectory, "base_trajectory", LATCHED)
         self._path_pub = self.create_publisher(Path, "planned_path", LATCHED)
         self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", VOLATILE)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", EVENTS)
         self.create_subscription(
-            Path, "ee_path", self._guard(self._on_path), VOLATILE, callback_group=group
+            Path, "ee_path", self._guard(self._on_path), REQUESTS, callback_group=group
         )
         # Latched and volatile obstacle publishers are both heard; an unchanged polygon is
         # ignored, so hearing one twice replans once.
-        for qos in (LATCHED, VOLATILE):
+        for qos in (LATCHED, REQUESTS):
             self.create_subscription(
                 PolygonInstanceStamped,
                 "obstacles",

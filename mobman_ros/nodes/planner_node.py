@@ -582,6 +582,7 @@ class PlannerNode(Node):
         with self._lock:
             heard = self._odom is not None and self._joints is not None
             fresh = heard and self._fresh_robot_state(now, self._settings.state_timeout) is not None
+            pose = cv.odometry_pose(self._odom[0]) if heard else None
             last = self._timeline.last
             busy = self._timeline.busy(now)
             count = len(self._obstacles.polygons())
@@ -594,6 +595,9 @@ class PlannerNode(Node):
             "last_plan": cv.stamp_text(last.stamp_ns) if last else "",
             "plan_executing": busy,
         }
+        if pose is not None:  # the platform pose a plan now would start from (last odom)
+            values.update(robot_x=float(pose[0]), robot_y=float(pose[1]))
+            values.update(robot_heading=float(pose[2]))
         name = STATUS_STATE.full_name(self._fqn)
         publish_status(self._diag_pub, now, name, "OK", message, values, self._fqn)
 

@@ -117,7 +117,10 @@ class Rig:
     def restart_robot(self) -> None:
         """A fresh fake robot at the paper start; returns once the planner hears it there and
         no plan it published is still under way (a detour of the trial before may run on in
-        the planner's schedule: a path then would be a handover from it)."""
+        the planner's schedule: a path then would be a handover from it). "There": the
+        planner's heartbeat states the pose of the last odom it heard; until it discovers the
+        new robot, the old one's last state is still fresh (state_timeout), and a plan from it
+        starts 0.4 m from the new robot, which refuses it (make test-repeat, 2026-12-15)."""
         self.robot.stop()
         self.robot = self._start_robot()
         self.probe.clear("odom")
@@ -129,6 +132,7 @@ class Rig:
                 and s.message == "idle"
                 and cv.status_values(s).get("robot_state") == "fresh"
                 and cv.status_values(s).get("plan_executing") == "False"
+                and planner_sees_start(cv.status_values(s))
             ),
             mark,
             60.0,
@@ -232,6 +236,14 @@ class Rig:
             return first
 
         return self.wait(resting, timeout, "the robot at rest")
+
+
+def planner_sees_start(values: dict[str, str]) -> bool:
+    """The planner's state heartbeat puts the robot at START (to the printed precision)."""
+    if "robot_x" not in values:
+        return False
+    offset = np.array([float(values["robot_x"]), float(values["robot_y"])]) - START
+    return float(np.hypot(*offset)) < 1e-3
 
 
 def odom_poses(messages, from_ns: int) -> tuple[np.ndarray, np.ndarray]:

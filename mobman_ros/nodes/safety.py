@@ -90,7 +90,8 @@ class StopRecord:
 class Verdict:
     """One decision: action, diagnostic level and reason; ``contact_ns`` the first swept
     contact of the running plans (None: clear); ``stop`` the stop to publish (STOP,
-    EMERGENCY_STOP), ``detour_deadline_ns`` when the fallback stop is due (DETOUR)."""
+    EMERGENCY_STOP; for DETOUR the fallback stop, queued at once 1 ns after the handover),
+    ``detour_deadline_ns`` by when a detour must be out to replace it (DETOUR)."""
 
     action: Action
     level: str
@@ -216,15 +217,18 @@ class SafetyMonitor:
             round(self.settings.start_lead * NS)
         )
         if deadline is not None and deadline > now_ns and contact > handover_ns:
-            late = self.stop_at(timeline, handover_ns)
-            if self.stop_contact(late, obstacles) is None:
+            # the fallback: a stop 1 ns after the handover, so that a detour stamped at the
+            # handover replaces it ("a later plan drops those stamped at or after it")
+            if self.stop_contact(self.stop_at(timeline, handover_ns + 1), obstacles) is None:
+                fallback = self.stop_at(timeline, handover_ns + 1)
                 return Verdict(
                     Action.DETOUR,
                     "WARN",
                     f"detour: the running plan meets an obstacle in {ahead:.2f} s; planning a "
-                    f"detour from the handover in {(handover_ns - now_ns) / NS:.2f} s (the stop "
-                    "plan follows if none takes over in time)",
+                    f"detour from the handover in {(handover_ns - now_ns) / NS:.2f} s (until "
+                    "one takes over, a stop plan from the handover is queued on the robot)",
                     contact,
+                    stop=fallback,
                     detour_deadline_ns=deadline,
                 )
         return self.stop_before(timeline, obstacles, now_ns, contact, "no detour can take over")

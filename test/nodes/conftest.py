@@ -119,6 +119,15 @@ class Graph:
 
         return self.wait_status(match, since, timeout)
 
+    def robot_state_is(self, state: str, since: int = 0, timeout: float = 60.0):
+        """The fake robot's first execution status in ``state`` (e.g. ``idle``: at rest with
+        nothing queued, whatever ran before) from index ``since`` on."""
+
+        def match(s) -> bool:
+            return sn.ROBOT_EXECUTION.matches(s.name) and cv.status_values(s).get("state") == state
+
+        return self.wait_status(match, since, timeout)
+
     def fail_with_logs(self, message: str) -> None:
         recent = [f"{s.level!r} {s.name}: {s.message}" for s in self.statuses()[-15:]]
         logs = "\n".join(f"--- {p.name}\n{p.output()[-3000:]}" for p in self.processes)

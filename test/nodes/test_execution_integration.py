@@ -95,7 +95,11 @@ def test_a_path_during_execution_hands_over_without_a_jump(graph):
     t, q, qd, qdd = motion(first_parts)
     at_handover = [a[0] for a in interpolate_quintic(t, q, qd, qdd, np.array([elapsed]))]
     _, q2, qd2, qdd2 = motion(second_parts)
-    np.testing.assert_allclose(q2[0], at_handover[0], atol=1e-6)
+    # headings agree modulo 2 pi: each plan's heading is read from its quaternions, unwrapped
+    # from its own first sample, and the running plan may have turned through +-pi by then
+    turn = q2[0, 2] - at_handover[0][2]
+    assert abs(turn - 2 * np.pi * round(turn / (2 * np.pi))) < 1e-6, (q2[0], at_handover[0])
+    np.testing.assert_allclose(np.delete(q2[0], 2), np.delete(at_handover[0], 2), atol=1e-6)
     # velocities agree to the accuracy of interpolating the running plan between its samples
     np.testing.assert_allclose(qd2[0], at_handover[1], atol=1e-3)
     assert np.linalg.norm(qd2[0, :2]) > 0.1  # really in motion at the handover
@@ -133,17 +137,26 @@ def test_a_path_during_execution_hands_over_without_a_jump(graph):
 
     # and it starts where the robot really was: its last reports before the handover,
     # carried forward by their velocities, agree with the plan's first point
-    pose, rates = state_before(odom, second_stamp, odom_state)
-    arm, arm_rates = state_before(joints, second_stamp, joint_state)
-    np.testing.assert_allclose(pose, q2[0, :3], atol=2e-3)
-    np.testing.assert_allclose(arm[:3], q2[0, 3:], atol=2e-3)
-    np.testing.assert_allclose(np.r_[rates, arm_rates[:3]], qd2[0], atol=0.1)  # one tick of change
+    # (to 2 mm or 2 mrad, plus what the acceleration adds over the gap since that report: a
+    # loaded machine drops ticks)
+    pose, rates, odom_gap = state_before(odom, second_stamp, odom_state)
+    arm, arm_rates, joints_gap = state_before(joints, second_stamp, joint_state)
+    pose_error = pose - q2[0, :3]
+    pose_error[2] -= 2 * np.pi * round(pose_error[2] / (2 * np.pi))
+    assert np.all(np.abs(pose_error) <= 2e-3 + 0.5 * peak[:3] * odom_gap**2), pose_error
+    assert np.all(np.abs(arm[:3] - q2[0, 3:]) <= 2e-3 + 0.5 * peak[3:] * joints_gap**2)
+    gaps = np.r_[np.full(3, odom_gap), np.full(3, joints_gap)]
+    rate_error = np.abs(np.r_[rates, arm_rates[:3]] - qd2[0])
+    assert np.all(rate_error <= 0.1 + peak * gaps), (rate_error, gaps)  # 0.1: one tick of change
 
 
 def state_before(messages, stamp_ns, state):
+    """The last report at or before ``stamp_ns`` carried forward to it by its velocity:
+    position, velocity and the gap [s] it was carried over."""
     before = [m for m in messages if cv.time_ns(m.header.stamp) <= stamp_ns][-1]
     position, velocity = state(before)
-    return position + velocity * (stamp_ns - cv.time_ns(before.header.stamp)) / NS, velocity
+    gap = (stamp_ns - cv.time_ns(before.header.stamp)) / NS
+    return position + velocity * gap, velocity, gap
 
 
 def joint_state(msg) -> tuple[np.ndarray, np.ndarray]:
@@ -155,6 +168,7 @@ def test_the_robot_refuses_bad_trajectories_and_keeps_its_state(graph, config_di
     plan = plan_scenario(scenario).plan
     arm_pub = graph.probe.publisher("arm_trajectory", JointTrajectory, LATCHED)
     wheel_pub = graph.probe.publisher("wheel_trajectory", JointTrajectory, LATCHED)
+    graph.robot_state_is("idle", graph.mark())  # at rest, whatever ran before
     before = graph.probe.messages("odom")[-1]
 
     def send(stamp, arm, wheels):

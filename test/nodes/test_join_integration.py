@@ -70,14 +70,6 @@ def _random_target(rng: np.random.Generator, here: np.ndarray) -> np.ndarray:
     return np.r_[ground, rng.uniform(0.8, 1.6)]
 
 
-def _robot_state_is(graph, state: str, since: int, timeout: float):
-    return graph.wait_status(
-        lambda s: sn.ROBOT_EXECUTION.matches(s.name) and cv.status_values(s).get("state") == state,
-        since,
-        timeout,
-    )
-
-
 def test_a_path_at_a_random_moment_hands_over_and_the_robot_executes_it(graph):
     """Issue 9: mid-execution, a new path at a random (seeded) moment plans a handover that the
     robot executes without a refusal. Where the planner finds no handover plan the running plan
@@ -86,7 +78,7 @@ def test_a_path_at_a_random_moment_hands_over_and_the_robot_executes_it(graph):
     handovers = 0
     for _trial in range(3):
         mark = graph.mark()
-        _robot_state_is(graph, "idle", mark, timeout=60.0)  # at rest, whatever ran before
+        graph.robot_state_is("idle", mark, timeout=60.0)  # at rest, whatever ran before
         here = _robot_ee(graph)
         target = _random_target(rng, here)
         graph.path_pub.publish(cv.path_msg(np.array([here, target]), "map"))
@@ -105,7 +97,11 @@ def test_a_path_at_a_random_moment_hands_over_and_the_robot_executes_it(graph):
             assert cv.status_values(outcome)["start"] == "handover"
             handovers += 1
             ending = cv.status_values(outcome)["plan"]
-            graph.robot_event("preempted", running["plan"], mark, timeout=30.0)
+            handover = cv.time_ns(graph.wait_plan(ending)["arm_trajectory"].header.stamp)
+            # on a loaded machine the handover retries may look past the running plan's end:
+            # the new plan then starts from its final rest, and the running one ends done
+            runs_to_end = handover >= stamp + int(float(running["duration_s"]) * 1e9)
+            graph.robot_event("done" if runs_to_end else "preempted", running["plan"], mark, 30.0)
         graph.robot_event("done", ending, mark, timeout=60.0)
         refused = [
             s.message

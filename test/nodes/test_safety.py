@@ -59,9 +59,14 @@ def test_far_ahead_plans_a_detour_with_a_deadline(setup):
     assert verdict.action is Action.DETOUR
     assert verdict.detour_deadline_ns == at(2.0) - int(0.2 * NS)
     assert at(2.0) < verdict.contact_ns < at(3.8)
-    # the fallback: a stop started at the handover rests clear of the obstacle
-    late = monitor.stop_at(timeline, at(2.0))
-    assert monitor.stop_contact(late, obstacles) is None
+    # the fallback, queued on the robot with the decision: a stop 1 ns after the handover
+    # (a detour stamped at the handover replaces it) that rests clear of the obstacle
+    fallback = verdict.stop
+    assert fallback is not None and fallback.stamp_ns == at(2.0) + 1
+    assert monitor.stop_contact(fallback, obstacles) is None
+    assert fallback.rest_ns > fallback.stamp_ns  # a real stop from motion, not a hold
+    record = timeline.active(at(2.0))
+    np.testing.assert_allclose(fallback.plan.q[0], record.state(at(2.0) + 1)[0], atol=1e-12)
 
 
 def test_close_ahead_stops_before_it(setup):

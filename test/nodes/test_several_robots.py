@@ -112,6 +112,7 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         return response.message
 
     plans: dict[str, str] = {}
+    ends: dict[str, int] = {}  # each plan's end, ns
     for k, ns in enumerate(NAMESPACES):
         probe = graph.probes[ns]
         assert probe.wait_for(lambda p=probe: p.path_pub.get_subscription_count() >= 1, WAIT_S)
@@ -129,6 +130,9 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         values = cv.status_values(published)
         assert values["start"] == "robot state"
         plans[ns] = values["plan"]
+        seconds, nanoseconds = values["plan"].split(".")
+        ends[ns] = int(seconds) * 1_000_000_000 + int(nanoseconds)
+        ends[ns] += int(float(values["duration_s"]) * 1e9)
     assert plans["/robot1"] != plans["/robot2"]
 
     for ns in NAMESPACES:  # each robot executes its own plan to the end of its own path
@@ -141,7 +145,13 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
             f"done plan {plans[ns]}",
         )
         probe = graph.probes[ns]
-        last = probe.wait_for(lambda p=probe: p.messages("ee_pose"), 10.0)[-1].pose.position
+
+        def after_end(p=probe, end=ends[ns]) -> list:  # "done" may overtake the last ticks
+            return [m for m in p.messages("ee_pose") if cv.time_ns(m.header.stamp) >= end]
+
+        late = probe.wait_for(after_end, WAIT_S)
+        assert late, f"{ns}: no ee_pose stamped after the end of plan {plans[ns]}"
+        last = late[0].pose.position
         np.testing.assert_allclose([last.x, last.y, last.z], PATHS[ns][-1], atol=0.01)
 
     for ns in NAMESPACES:

@@ -1,0 +1,68 @@
+"""The planner's view of the robot: the latest ``odom`` and ``joint_states`` and whether a
+plan may start from them (ROS-free: messages in, arrays out; the node only reports).
+
+A state is *usable* when both messages are in ``frame_id``, name the arm joints and hold
+finite values; it is *fresh* when both arrived (receive time, ns) within ``state_timeout``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+
+from mobman_ros.core.errors import PlanningInputError
+from mobman_ros.nodes import conversions as cv
+
+NS = 1_000_000_000
+
+
+class RobotStateCache:
+    """The latest odom and joint_states with their receive times (ns)."""
+
+    def __init__(self) -> None:
+        self._odom: tuple[Odometry, int] | None = None
+        self._joints: tuple[JointState, int] | None = None
+
+    def on_odom(self, msg: Odometry, received_ns: int) -> None:
+        self._odom = (msg, received_ns)
+
+    def on_joints(self, msg: JointState, received_ns: int) -> None:
+        self._joints = (msg, received_ns)
+
+    @property
+    def heard(self) -> bool:
+        """Both topics have been heard at least once."""
+        return self._odom is not None and self._joints is not None
+
+    def pose(self) -> np.ndarray | None:
+        """``[x, y, heading]`` (3,) of the last odom [m, rad], or None before both are heard."""
+        return cv.odometry_pose(self._odom[0]) if self.heard else None
+
+    def problem(self, frame_id: str) -> str | None:
+        """Why the latest messages cannot start a plan (wrong frame, wrong joint names,
+        non-finite values), or None when they can (or are not both heard yet)."""
+        if not self.heard:
+            return None
+        odom, joints = self._odom[0], self._joints[0]
+        if odom.header.frame_id != frame_id:
+            return f"odom is in frame '{odom.header.frame_id}'; expected '{frame_id}'"
+        try:
+            cv.robot_state(odom, joints)
+        except PlanningInputError as exc:
+            return str(exc)
+        return None
+
+    def fresh(
+        self, now_ns: int, timeout_s: float, frame_id: str
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """``q`` (6,) and wheel angles (2,) when both messages arrived within ``timeout_s`` of
+        ``now_ns`` and are usable; else None."""
+        if not self.heard:
+            return None
+        (odom, odom_ns), (joints, joints_ns) = self._odom, self._joints
+        if min(odom_ns, joints_ns) < now_ns - timeout_s * NS:
+            return None
+        if self.problem(frame_id) is not None:
+            return None
+        return cv.robot_state(odom, joints)

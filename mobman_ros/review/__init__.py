@@ -1,9 +1,28 @@
 """``mobman-review``: what a recorded run did, from its bag (no ROS graph needed).
 
+Reading the bag into records:
+
 - :mod:`.bag_reader`: a bag directory or a bare ``.mcap`` (also one cut short) decoded per
-  topic;
-- :mod:`.summary`: plans, requests and executions, figures recomputed from the recorded
-  messages beside what ``/diagnostics`` said;
+  topic; :mod:`.topics`: the topics recorded and what each one missing costs;
+  :mod:`.stamps`: times and plan names;
+- :mod:`.plans`: each stamp's trajectories as a :class:`~.plans.RecordedPlan`;
+- :mod:`.diagnostics`: the ``/diagnostics`` statuses and their values;
+  :mod:`.planner_requests`: the planner's requests; :mod:`.robot_events`: the robot's
+  execution events;
+- :mod:`.executed_motion`: what the robot did (odometry, joints, end-effector);
+- :mod:`.scene_inputs`: obstacles and requested end-effector paths.
+
+Reconstructing and measuring:
+
+- :mod:`.reference`: a plan's reference at given times;
+- :mod:`.schedule`: which plan ran when (the stamp rule);
+- :mod:`.tracking`: tracking error and slip of each execution;
+- :mod:`.plan_metrics`: torque and manipulability of each plan from its samples;
+- :mod:`.assembly`: all of it put together as a :class:`~.assembly.Review`.
+
+Reporting:
+
+- :mod:`.rows`: the tables' values; :mod:`.report`: their columns and text;
 - :mod:`.figures`: the PNG figures;
 - :mod:`.cli`: the command (tables on stdout, figures and summary.json to ``--out``).
 """

@@ -85,6 +85,12 @@ class BagContents:
         firsts = [m[0].log_time_ns for m in self.messages.values() if m]
         return min(firsts) if firsts else None
 
+    @property
+    def end_ns(self) -> int | None:
+        """Receive time of the last message, or None for an empty bag."""
+        lasts = [m[-1].log_time_ns for m in self.messages.values() if m]
+        return max(lasts) if lasts else None
+
 
 def bag_files(path: str | os.PathLike[str]) -> list[Path]:
     """The MCAP files of a bag directory (metadata.yaml's ``relative_file_paths`` that exist,
@@ -96,8 +102,9 @@ def bag_files(path: str | os.PathLike[str]) -> list[Path]:
     if source.is_dir():
         files = _listed_files(source) or sorted(source.glob("*.mcap"))
         if not files:
-            raise BagReadError(f"{source} is not a bag: no .mcap file and no usable "
-                               f"{METADATA_FILE} in it")
+            raise BagReadError(
+                f"{source} is not a bag: no .mcap file and no usable {METADATA_FILE} in it"
+            )
         return files
     if not source.exists():
         raise BagReadError(f"{source} does not exist; expected a bag directory or a .mcap file")
@@ -151,8 +158,9 @@ def _check_magic(mcap_file: Path) -> None:
     except OSError as exc:
         raise BagReadError(f"cannot read {mcap_file}: {exc.strerror}") from None
     if magic != MCAP_MAGIC:
-        raise BagReadError(f"{mcap_file} is not an MCAP file (its first bytes are not the "
-                           "MCAP magic)")
+        raise BagReadError(
+            f"{mcap_file} is not an MCAP file (its first bytes are not the MCAP magic)"
+        )
 
 
 def _read_indexed(mcap_file: Path, contents: BagContents) -> list[BagMessage]:
@@ -169,13 +177,20 @@ def _read_indexed(mcap_file: Path, contents: BagContents) -> list[BagMessage]:
         if _decodable(channel.message_encoding, schema):
             decodable.append(channel.topic)
         else:
-            count = summary.statistics.channel_message_counts.get(channel.id, 0) \
-                if summary.statistics else 0
+            count = (
+                summary.statistics.channel_message_counts.get(channel.id, 0)
+                if summary.statistics
+                else 0
+            )
             notes.append(_undecodable_note(channel.topic, type_name, count))
-    messages = [
-        BagMessage(m.channel.topic, m.schema.name, m.log_time_ns, m.ros_msg)
-        for m in read_ros2_messages(str(mcap_file), topics=decodable)
-    ] if decodable else []
+    messages = (
+        [
+            BagMessage(m.channel.topic, m.schema.name, m.log_time_ns, m.ros_msg)
+            for m in read_ros2_messages(str(mcap_file), topics=decodable)
+        ]
+        if decodable
+        else []
+    )
     contents.notes += notes
     return messages
 
@@ -197,9 +212,11 @@ def _read_linear(mcap_file: Path, contents: BagContents) -> list[BagMessage]:
             decoder = decoders.get(channel.id)
             if decoder is None:
                 decoder = decoders[channel.id] = factory.decoder_for(
-                    channel.message_encoding, schema)
-            out.append(BagMessage(channel.topic, type_name, message.log_time,
-                                  decoder(message.data)))
+                    channel.message_encoding, schema
+                )
+            out.append(
+                BagMessage(channel.topic, type_name, message.log_time, decoder(message.data))
+            )
         except Exception:  # noqa: BLE001 - one bad message or schema: skip it, count it
             failed[channel.topic] += 1
     for (topic, type_name), count in undecodable.items():
@@ -210,10 +227,15 @@ def _read_linear(mcap_file: Path, contents: BagContents) -> list[BagMessage]:
 
 
 def _decodable(message_encoding: str, schema: Any) -> bool:
-    return (message_encoding == DECODABLE_MESSAGES and schema is not None
-            and schema.encoding == DECODABLE_SCHEMA)
+    return (
+        message_encoding == DECODABLE_MESSAGES
+        and schema is not None
+        and schema.encoding == DECODABLE_SCHEMA
+    )
 
 
 def _undecodable_note(topic: str, type_name: str, count: int) -> str:
-    return (f"{topic} ({type_name}): {count} message(s) without a ros2msg schema and cdr "
-            "encoding: not decoded")
+    return (
+        f"{topic} ({type_name}): {count} message(s) without a ros2msg schema and cdr "
+        "encoding: not decoded"
+    )

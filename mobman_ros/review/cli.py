@@ -22,89 +22,15 @@ from pathlib import Path
 from typing import Any
 
 from mobman_ros.cli import OneLineArgumentParser, UsageError, fail
+from mobman_ros.review.assembly import review
 from mobman_ros.review.bag_reader import BagReadError, read_bag
 from mobman_ros.review.figures import write_figures
-from mobman_ros.review.summary import MISSING_EFFECTS, execution_rows, plan_rows, review
+from mobman_ros.review.report import COLUMN_NOTES, EXECUTION_COLUMNS, PLAN_COLUMNS, format_table
+from mobman_ros.review.rows import execution_rows, plan_rows
+from mobman_ros.review.topics import MISSING_EFFECTS
 from mobman_ros.signals import exits_on_signals
 
 PROG = "mobman-review"
-
-# (row key, header, format, scale): floats are printed as format(value * scale).
-PLAN_COLUMNS = (
-    ("request", "request", "d", 1),
-    ("source", "source", "s", 1),
-    ("start_s", "start_s", ".3f", 1),
-    ("planning_s", "planning_s", ".3f", 1),
-    ("generations", "generations", "d", 1),
-    ("evaluations", "evaluations", "d", 1),
-    ("plan", "plan", "s", 1),
-    ("stamp_s", "stamp_s", ".3f", 1),
-    ("torque", "torque", ".6g", 1),
-    ("torque_samples", "torque_samples", ".6g", 1),
-    ("manipulability", "manip", ".6g", 1),
-    ("manipulability_samples", "manip_samples", ".6g", 1),
-    ("w_mean", "w_mean", ".6g", 1),
-    ("cost", "cost", ".6g", 1),
-    ("outcome", "outcome", "s", 1),
-)
-EXECUTION_COLUMNS = (
-    ("plan", "plan", "s", 1),
-    ("start_s", "start_s", ".3f", 1),
-    ("duration_s", "duration_s", ".3f", 1),
-    ("preempted", "preempted", "s", 1),
-    ("samples", "samples", "d", 1),
-    ("ee_max_m", "ee_max_mm", ".6g", 1000),
-    ("ee_rms_m", "ee_rms_mm", ".6g", 1000),
-    ("diag_ee_max_m", "diag_ee_max_mm", ".6g", 1000),
-    ("diag_ee_rms_m", "diag_ee_rms_mm", ".6g", 1000),
-    ("slip_odom_m_s", "slip_m_s", ".6g", 1),
-    ("slip_asked_m_s", "slip_asked_m_s", ".6g", 1),
-    ("diag_slip_m_s", "diag_slip_m_s", ".6g", 1),
-    ("end", "end", "s", 1),
-)
-COLUMN_NOTES = (
-    "Times in s from the bag's first message. start_s: when planning began; plan: the "
-    "plan's stamp (sec.nanosec), which is when it starts (stamp_s). "
-    "torque, manip, cost: the planner's figures over the via-points (eq 21; MODEL.md); "
-    "torque_samples: integral(tau^T tau dt) over the published samples; manip_samples: "
-    "sum of w at the via-points from the samples (needs the planner's via_points); w_mean: "
-    "time mean of w. ee_*: end-effector tracking error against the plan (recorded; diag_*: "
-    "as the robot reported it); slip_m_s: the executed platform's sideways speed (odom); "
-    "slip_asked_m_s: the plan's sideways speed at the executed heading."
-)
-
-
-def format_cell(value: Any, spec: str, scale: float) -> str:
-    """One table cell: '-' for None or nan, numbers with ``spec`` after ``scale``."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if spec == "s":
-        return str(value)
-    if spec == "d":
-        return str(int(value))
-    return format(float(value) * scale, spec)
-
-
-def format_table(columns: Sequence[tuple[str, str, str, float]],
-                 rows: Sequence[dict[str, Any]]) -> list[str]:
-    """Aligned text lines: a header line, then one line per row (text left-aligned,
-    numbers right-aligned, two spaces between columns; the last column unpadded)."""
-    cells = [[header for _, header, _, _ in columns]]
-    cells += [[format_cell(row.get(key), spec, scale) for key, _, spec, scale in columns]
-              for row in rows]
-    widths = [max(len(line[i]) for line in cells) for i in range(len(columns))]
-    lines = []
-    for line in cells:
-        parts = []
-        for i, (text, (_, _, spec, _)) in enumerate(zip(line, columns, strict=True)):
-            if i == len(columns) - 1:
-                parts.append(text)
-            elif spec == "s":
-                parts.append(text.ljust(widths[i]))
-            else:
-                parts.append(text.rjust(widths[i]))
-        lines.append("  ".join(parts).rstrip())
-    return lines
 
 
 def default_out_dir(bag: Path) -> Path:
@@ -122,11 +48,17 @@ def build_parser() -> OneLineArgumentParser:
         description="Summarise a recorded mobman run (plans, executions) and draw its figures.",
     )
     parser.add_argument("bag", type=Path, help="bag directory, its metadata.yaml, or a .mcap")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="folder for the PNG figures and summary.json "
-                        "(default: <bag>/review/)")
-    parser.add_argument("--no-figures", action="store_true",
-                        help="print the summary only; write no figures and no summary.json")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for the PNG figures and summary.json (default: <bag>/review/)",
+    )
+    parser.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="print the summary only; write no figures and no summary.json",
+    )
     return parser
 
 
@@ -143,12 +75,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BagReadError as exc:
         return fail(PROG, exc)
     r = review(contents)
-    duration = 0.0
-    if contents.message_count:
-        ends = [m[-1].log_time_ns for m in contents.messages.values() if m]
-        duration = (max(ends) - r.t0_ns) / 1e9
-    print(f"bag: {args.bag} ({len(contents.messages)} topics, {contents.message_count} "
-          f"messages, {duration:.3f} s)")
+    end_ns = contents.end_ns
+    duration = 0.0 if end_ns is None else (end_ns - r.t0_ns) / 1e9
+    print(
+        f"bag: {args.bag} ({len(contents.messages)} topics, {contents.message_count} "
+        f"messages, {duration:.3f} s)"
+    )
     for topic in r.missing:
         print(f"missing topic {topic}: {MISSING_EFFECTS[topic]}")
     for note in r.notes:
@@ -164,10 +96,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     out_dir = args.out if args.out is not None else default_out_dir(args.bag)
     try:
         written, skipped = write_figures(r, out_dir)
-        summary = {"bag": str(args.bag), "missing_topics": r.missing, "notes": r.notes,
-                   "plans": plans, "executions": runs}
+        summary = {
+            "bag": str(args.bag),
+            "missing_topics": r.missing,
+            "notes": r.notes,
+            "plans": plans,
+            "executions": runs,
+        }
         (out_dir / "summary.json").write_text(
-            json.dumps(_plain(summary), indent=1, allow_nan=False) + "\n")
+            json.dumps(_plain(summary), indent=1, allow_nan=False) + "\n"
+        )
     except OSError as exc:
         return fail(PROG, f"cannot write figures to {out_dir}: {exc.strerror or exc}")
     print(f"\nfigures in {out_dir}:")

@@ -1,4 +1,4 @@
-"""The review's PNG figures, drawn from a :class:`mobman_ros.review.summary.Review`.
+"""The review's PNG figures, drawn from a :class:`mobman_ros.review.assembly.Review`.
 
 - ``scene.png``: the run from above (``map`` ground plane): the end-effector path planned,
   requested and executed, the planned platform path (each plan over its turn; the part a
@@ -34,8 +34,13 @@ from mobman_ros.figures.scene import (
     draw_scene,
     footprint_indices,
 )
-from mobman_ros.review.summary import (
-    NS,
+from mobman_ros.review.assembly import Review
+from mobman_ros.review.plan_metrics import planned_manipulability
+from mobman_ros.review.planner_requests import PlanRequest
+from mobman_ros.review.reference import reference_at
+from mobman_ros.review.schedule import plan_time_segments, segment_samples
+from mobman_ros.review.stamps import NS
+from mobman_ros.review.topics import (
     TOPIC_ARM,
     TOPIC_BASE,
     TOPIC_DIAGNOSTICS,
@@ -43,9 +48,6 @@ from mobman_ros.review.summary import (
     TOPIC_ODOM,
     TOPIC_PLANNED_PATH,
     TOPIC_WHEEL,
-    Execution,
-    PlanRequest,
-    Review,
 )
 
 DPI = 100
@@ -110,29 +112,6 @@ def _one(path: Path, kind: str, draw: Callable[[Figure], bool], written: list[Pa
         written.append(path)
 
 
-# -- what ran when -----------------------------------------------------------------------------
-
-
-def _segments(r: Review) -> list[tuple[Execution, float, float]]:
-    """The executions that ran: (execution, first, last) in s of plan time (from the plan's
-    stamp, plus the shift of a late delivery)."""
-    out = []
-    for e in r.executions:
-        if e.ran:
-            zero = e.plan.stamp_ns + e.shift_ns
-            out.append((e, max(0.0, (e.start_ns - zero) / NS), (e.end_ns - zero) / NS))
-    return out
-
-
-def _pick(t: np.ndarray, first: float, last: float) -> np.ndarray:
-    """Indices of the samples t (S,) in [first, last]."""
-    return np.flatnonzero((t >= first - 1e-9) & (t <= last + 1e-9))
-
-
-def _seconds(r: Review, stamp_ns: int, elapsed: np.ndarray) -> np.ndarray:
-    return (stamp_ns - r.t0_ns) / NS + elapsed
-
-
 # -- scene -------------------------------------------------------------------------------------
 
 
@@ -140,15 +119,15 @@ def _scene(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
     ax = figure.add_subplot()
     length, width = r.robot.platform_length, r.robot.platform_width
     pieces = []  # t (s), ee (S, 3), q (S, 6) of the executed turns of each plan
-    for execution, first, last in _segments(r):
+    for execution, first, last in plan_time_segments(r.executions):
         plan = execution.plan
         platform = plan.platform()
         if platform is None or plan.arm is None:
             continue
-        t = plan.arm.t[_pick(plan.arm.t, first, last)]
-        q = plan.reference_q(t)
+        t = plan.arm.t[segment_samples(plan.arm.t, first, last)]
+        q = reference_at(plan, t).q
         zero = plan.stamp_ns + execution.shift_ns
-        pieces.append((_seconds(r, zero, t), forward_kinematics(r.robot, q), q))
+        pieces.append((r.plan_seconds(zero, t), forward_kinematics(r.robot, q), q))
     executed = r.executed.odom_pose
     drew = False
     if pieces:
@@ -169,7 +148,8 @@ def _scene(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
             ax.plot(executed[:, 0], executed[:, 1], color="C3", linestyle="--",
                     label="executed path (P)")
         drew = drew or executed is not None or bool(r.obstacles)
-    for k, (execution, _, last) in enumerate(e for e in _segments(r) if e[0].preempted):
+    preempted = (s for s in plan_time_segments(r.executions) if s[0].preempted)
+    for k, (execution, _, last) in enumerate(preempted):
         platform = execution.plan.platform()
         if platform is None:
             continue
@@ -208,19 +188,19 @@ JOINT_PANELS = (("x", "m"), ("y", "m"), ("heading theta3", "rad"), ("yaw theta4"
 def _joints(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
     axes = figure.subplots(3, 2, sharex=True).T.ravel()
     planned = False
-    for k, (execution, first, last) in enumerate(_segments(r)):
+    for k, (execution, first, last) in enumerate(plan_time_segments(r.executions)):
         plan = execution.plan
         label = f"planned {plan.name}"
         platform = plan.platform()
         if platform is not None:
-            picks = _pick(platform[0], first, last)
-            t = _seconds(r, plan.stamp_ns + execution.shift_ns, platform[0][picks])
+            picks = segment_samples(platform[0], first, last)
+            t = r.plan_seconds(plan.stamp_ns + execution.shift_ns, platform[0][picks])
             for j in range(3):
                 axes[j].plot(t, platform[1][picks, j], color=f"C{k % 10}", label=label, **PLANNED)
             planned = True
         if plan.arm is not None:
-            picks = _pick(plan.arm.t, first, last)
-            t = _seconds(r, plan.stamp_ns + execution.shift_ns, plan.arm.t[picks])
+            picks = segment_samples(plan.arm.t, first, last)
+            t = r.plan_seconds(plan.stamp_ns + execution.shift_ns, plan.arm.t[picks])
             for j in range(3):
                 axes[3 + j].plot(t, plan.arm.positions[picks, j], color=f"C{k % 10}",
                                  label=label, **PLANNED)
@@ -258,7 +238,7 @@ def _joints(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
 def _heading_shift(r: Review) -> float:
     """A multiple of 2 pi that brings the executed heading next to the planned one."""
     ex = r.executed
-    for execution, first, _ in _segments(r):
+    for execution, first, _ in plan_time_segments(r.executions):
         platform = execution.plan.platform()
         if platform is None or ex.odom_t is None:
             continue
@@ -276,14 +256,14 @@ ACTUATORS = ("right wheel", "left wheel", "theta4", "theta5", "theta6")
 def _torques(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
     wheels_ax, arm_ax = figure.subplots(2, 1, sharex=True)
     planned = {"wheels": False, "arm": False}
-    for execution, first, last in _segments(r):
+    for execution, first, last in plan_time_segments(r.executions):
         plan = execution.plan
         for part, ax, columns in (("wheels", wheels_ax, (0, 1)), ("arm", arm_ax, (2, 3, 4))):
             trajectory = plan.wheels if part == "wheels" else plan.arm
             if trajectory is None:
                 continue
-            picks = _pick(trajectory.t, first, last)
-            t = _seconds(r, plan.stamp_ns + execution.shift_ns, trajectory.t[picks])
+            picks = segment_samples(trajectory.t, first, last)
+            t = r.plan_seconds(plan.stamp_ns + execution.shift_ns, trajectory.t[picks])
             for j, column in enumerate(columns):
                 ax.plot(t, trajectory.effort[picks, j], color=f"C{column}",
                         label=f"{ACTUATORS[column]} planned", **PLANNED)
@@ -327,13 +307,13 @@ def _dedupe_legend(ax: Axes) -> None:
 def _manipulability(figure: Figure, r: Review, name: str, skipped: list[str]) -> bool:
     ax = figure.add_subplot()
     planned = False
-    for k, (execution, first, last) in enumerate(_segments(r)):
-        samples = execution.plan.manipulability(r.robot)
+    for k, (execution, first, last) in enumerate(plan_time_segments(r.executions)):
+        samples = planned_manipulability(execution.plan, r.robot)
         if samples is None:
             continue
-        picks = _pick(samples[0], first, last)
+        picks = segment_samples(samples[0], first, last)
         zero = execution.plan.stamp_ns + execution.shift_ns
-        ax.plot(_seconds(r, zero, samples[0][picks]), samples[1][picks],
+        ax.plot(r.plan_seconds(zero, samples[0][picks]), samples[1][picks],
                 color=f"C{k % 10}", label=f"planned {execution.plan.name}", **PLANNED)
         planned = True
     if not planned:

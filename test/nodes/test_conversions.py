@@ -345,7 +345,7 @@ def test_restamping_moves_the_path_poses_with_the_plan(paper):
 def test_history_values_carry_every_generation_for_the_review():
     """The outcome status holds the whole cost history as lists the review parses back."""
     from mobman_ros.core.optimizers.base import GenerationRecord
-    from mobman_ros.review.summary import KEY_HISTORY_BEST, KEY_HISTORY_MEAN
+    from mobman_ros.review.diagnostics import KEY_HISTORY_BEST, KEY_HISTORY_MEAN
 
     records = [
         GenerationRecord(g, best, mean, best, 10, 50 * (g + 1), 0.01 * g)

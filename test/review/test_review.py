@@ -39,12 +39,10 @@ from mobman_ros.recording.bag_writer import BagWriter
 from mobman_ros.review import figures
 from mobman_ros.review.bag_reader import BagContents, BagMessage
 from mobman_ros.review.cli import main
-from mobman_ros.review.summary import (
-    EXPECTED_TOPICS,
-    Status,
-    plan_requests,
-)
-from mobman_ros.review.summary import statuses as statuses_of
+from mobman_ros.review.diagnostics import Status
+from mobman_ros.review.diagnostics import statuses as statuses_of
+from mobman_ros.review.planner_requests import plan_requests
+from mobman_ros.review.topics import EXPECTED_TOPICS
 
 # The names the nodes publish in a namespace (the review matches them by suffix).
 PLANNER_NODE = sn.fully_qualified_name("/robot1", sn.PLANNER_NODE)

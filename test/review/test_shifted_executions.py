@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from mobman_ros.review.summary import RecordedPlan, RobotEvent, executions
+from mobman_ros.review.plans import RecordedPlan
+from mobman_ros.review.robot_events import RobotEvent
+from mobman_ros.review.schedule import executions
 
 NS = 1_000_000_000
 T0 = 1_700_000_000 * NS

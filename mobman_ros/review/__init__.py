@@ -23,6 +23,7 @@ Reconstructing and measuring:
 Reporting:
 
 - :mod:`.rows`: the tables' values; :mod:`.report`: their columns and text;
-- :mod:`.figures`: the PNG figures;
+- :mod:`.figures`: the PNG figures (:mod:`.scene_figure`, :mod:`.time_figures`,
+  :mod:`.figure_style`);
 - :mod:`.cli`: the command (tables on stdout, figures and summary.json to ``--out``).
 """

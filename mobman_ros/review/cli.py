@@ -51,7 +51,6 @@ def build_parser() -> OneLineArgumentParser:
     parser.add_argument(
         "--out",
         type=Path,
-        default=None,
         help="folder for the PNG figures and summary.json (default: <bag>/review/)",
     )
     parser.add_argument(

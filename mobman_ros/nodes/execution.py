@@ -36,6 +36,7 @@ from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.schedule import supersede
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes.conversions import (
     BaseTrajectoryArrays,
@@ -279,8 +280,8 @@ class PlanFollower:
                 f"plan {plan.name} ended {(arrival - plan.end_ns) / NS:.3f} s ago"
                 + (f" (arrived {late / NS:.3f} s after its stamp)" if late > 0 else "")
             )
-        dropped = [p.name for p in self.queue if p.start_ns >= plan.start_ns]
-        self.queue = [p for p in self.queue if p.start_ns < plan.start_ns] + [plan]
+        self.queue, replaced = supersede(self.queue, plan, start=lambda p: p.start_ns)
+        dropped = [p.name for p in replaced]
         message = f"queued plan {plan.name}, starts in {(plan.start_ns - arrival) / NS:.3f} s"
         if plan.shift_ns and not shifted:
             message += f", {plan.shift_ns / NS:.3f} s behind its stamps as the plan it replaces"

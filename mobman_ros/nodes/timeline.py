@@ -14,6 +14,7 @@ import numpy as np
 
 from mobman_ros.core.handover import state_at
 from mobman_ros.core.plan import Plan
+from mobman_ros.core.schedule import supersede
 from mobman_ros.core.trajectories import interpolate_quintic
 
 NS = 1_000_000_000
@@ -56,8 +57,8 @@ class PlanTimeline:
 
     def add(self, record: PublishedPlan) -> None:
         """Record a newly published plan; plans stamped at or after it are dropped."""
-        self._plans = [p for p in self._plans if p.stamp_ns < record.stamp_ns][-self._keep + 1 :]
-        self._plans.append(record)
+        kept, _ = supersede(self._plans, record)
+        self._plans = kept[-self._keep :]
 
     @property
     def last(self) -> PublishedPlan | None:

@@ -3,8 +3,8 @@
 The rule is the one the robot follows (msg_docs/trajectories.md): a plan runs from its stamp
 (plus the ``shift_s`` the robot reported for a late delivery) until its end or the start of
 the next plan; a plan published later drops the plans stamped at or after it
-(:func:`supersede`); a plan the robot refused never runs. A stub of unknown length runs
-until the robot said it ended. Times are ns since the epoch.
+(:func:`mobman_ros.core.schedule.supersede`); a plan the robot refused never runs. A stub
+of unknown length runs until the robot said it ended. Times are ns since the epoch.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mobman_ros.core.schedule import supersede
 from mobman_ros.review.diagnostics import FINAL_STATES, KEY_SHIFT
 from mobman_ros.review.plans import RecordedPlan
 from mobman_ros.review.robot_events import RobotEvent, final_robot_values
@@ -49,15 +50,6 @@ class Execution:
     @property
     def ran(self) -> bool:
         return self.end_ns > self.start_ns
-
-
-def supersede(
-    kept: Sequence[RecordedPlan], plan: RecordedPlan
-) -> tuple[list[RecordedPlan], list[RecordedPlan]]:
-    """A later plan drops those stamped at or after it: the plans still scheduled once
-    ``plan`` is published (``plan`` last), and the ones it dropped."""
-    dropped = [k for k in kept if k.stamp_ns >= plan.stamp_ns]
-    return [k for k in kept if k.stamp_ns < plan.stamp_ns] + [plan], dropped
 
 
 def executions(

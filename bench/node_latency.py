@@ -38,9 +38,12 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED_IN, GraphProbe
 
 ROOT = Path(__file__).resolve().parents[1]
+# test/support/ holds the probe the tests use too (under pytest: pyproject.toml's pythonpath).
+sys.path.insert(0, str(ROOT / "test"))
+from support.probe import LATCHED_IN, GraphProbe  # noqa: E402
+
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
 TRAJECTORIES = {
     "arm_trajectory": JointTrajectory,

@@ -28,7 +28,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED_IN, GraphProbe
+from support.probe import LATCHED_IN, GraphProbe
 
 DISCOVERY_S = 10.0  # generous: wait_for_service had outliers of 3.3 s (shared notes §1)
 PLAN_TOPICS = {

@@ -21,7 +21,7 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParam
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes.probe import LATCHED
+from mobman_ros.nodes.qos import LATCHED
 
 pytestmark = pytest.mark.integration
 

@@ -19,7 +19,8 @@ from nav_msgs.msg import Path as PathMsg
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
+from mobman_ros.nodes.qos import LATCHED
+from support.probe import LATCHED_IN
 
 from .conftest import PLAN_TOPICS
 

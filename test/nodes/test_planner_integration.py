@@ -26,7 +26,8 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParam
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
+from mobman_ros.nodes.qos import LATCHED
+from support.probe import LATCHED_IN
 
 pytestmark = pytest.mark.integration
 

@@ -21,7 +21,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED_IN, GraphProbe
+from support.probe import LATCHED_IN, GraphProbe
 
 pytestmark = pytest.mark.integration
 

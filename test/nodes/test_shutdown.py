@@ -25,7 +25,7 @@ from nav_msgs.msg import Path as PathMsg
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import GraphProbe
+from support.probe import GraphProbe
 
 pytestmark = pytest.mark.integration
 

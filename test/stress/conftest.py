@@ -4,7 +4,7 @@
   domain (conftest's ``make_ros_env``), stdout and stderr in a log file; the process is
   stopped (SIGINT, then SIGKILL) at the end of the test. :class:`NodeProcess` reads its
   resident memory (``VmRSS`` of ``/proc/<pid>/status``) and counts lines in its log.
-- ``probe_for(node)`` is a :class:`mobman_ros.nodes.probe.GraphProbe` in that node's domain.
+- ``probe_for(node)`` is a :class:`support.probe.GraphProbe` in that node's domain.
 - ``figures(name)`` is a dict the test fills; it is written to ``runs/stress/<name>.json``
   (``MOBMAN_STRESS_DIR`` overrides the folder) when the test ends, passed or failed, and
   ``test/stress/report.py`` prints every such file as the ``make stress`` table.
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pytest
 
-from mobman_ros.nodes.probe import GraphProbe
+from support.probe import GraphProbe
 
 STOP_TIMEOUT_S = 10.0
 

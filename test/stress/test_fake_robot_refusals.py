@@ -37,7 +37,7 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED_IN
+from support.probe import LATCHED_IN
 
 ROBOT = sn.FAKE_ROBOT_NODE
 NS = 1_000_000_000

@@ -32,7 +32,7 @@ from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED_IN
+from support.probe import LATCHED_IN
 
 NODE = sn.PLANNER_NODE
 PATH_RATE_HZ = 100.0

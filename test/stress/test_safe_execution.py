@@ -48,7 +48,8 @@ from mobman_ros.core.sweep import first_contact, swept_step_collisions
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.probe import LATCHED, LATCHED_IN
+from mobman_ros.nodes.qos import LATCHED
+from support.probe import LATCHED_IN
 
 PLANNER, ROBOT = sn.PLANNER_NODE, sn.FAKE_ROBOT_NODE
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])

@@ -1,8 +1,13 @@
-"""A client of the mobman nodes for tests, benchmarks and demos: publish, collect, call.
+"""A client of the mobman nodes for tests and benchmarks: publish, collect, call.
 
 A :class:`GraphProbe` owns an rclpy context in a given ROS domain and a node spun by its
 own executor in a background thread (never the global executor, see the shared notes §5),
 so the caller's thread can publish, wait for messages and call services.
+
+QoS: the nodes' profiles are :mod:`mobman_ros.nodes.qos` (subscribe to a latched topic with
+its ``LATCHED``). A probe records every message, so its own two keep more than the nodes'
+subscriptions do: its one executor thread may fall behind a burst (a replan storm, a stop
+announcement burst) and a reader queue that overflows loses what the test counts.
 """
 
 from __future__ import annotations
@@ -15,14 +20,15 @@ from typing import Any
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-LATCHED = QoSProfile(
-    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-)
+from mobman_ros.nodes import qos
+
+# The nodes' qos.LATCHED_IN (transient local, reliable), but 50 deep.
 LATCHED_IN = QoSProfile(
-    depth=50, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+    depth=50, durability=qos.LATCHED_IN.durability, reliability=qos.LATCHED_IN.reliability
 )
+# Volatile and reliable, 200 deep: the default for every other topic a probe records.
 RELIABLE = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
 

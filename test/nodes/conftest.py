@@ -1,17 +1,13 @@
 """Fixtures for the node integration tests: node processes and a probe in their domain.
 
 `launch` (session) starts nodes as their own processes (`python -m mobman_ros.nodes.X
---ros-args ...`) in a fresh ROS domain with a :class:`Graph` probe; the test modules wrap it
-in module-scoped fixtures so a few processes serve several tests.
+--ros-args ...`, :class:`support.processes.NodeProcess`) in a fresh ROS domain with a
+:class:`Graph` probe; the test modules wrap it in module-scoped fixtures so a few processes
+serve several tests.
 """
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -29,6 +25,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
 from support.probe import LATCHED_IN, GraphProbe
+from support.processes import NodeProcess, node_environment
 
 DISCOVERY_S = 10.0  # generous: wait_for_service had outliers of 3.3 s (shared notes §1)
 PLAN_TOPICS = {
@@ -37,38 +34,6 @@ PLAN_TOPICS = {
     "base_trajectory": MultiDOFJointTrajectory,
     "planned_path": PathMsg,
 }
-
-
-class NodeProcess:
-    """One node started as `python -m module --ros-args ...`, output in a log file."""
-
-    def __init__(self, module: str, ros_args: list[str], env: dict[str, str], cwd: Path) -> None:
-        self.name = module.rsplit(".", 1)[-1]
-        self.log = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed in stop()
-            prefix=f"{self.name}_", suffix=".log", delete=False
-        )
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", module, "--ros-args", *ros_args],
-            env=env,
-            cwd=cwd,
-            stdout=self.log,
-            stderr=subprocess.STDOUT,
-        )
-
-    def output(self) -> str:
-        self.log.flush()
-        return Path(self.log.name).read_text(errors="replace")
-
-    def stop(self) -> int | None:
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGINT)
-            try:
-                self.process.wait(10)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait(5)
-        self.log.close()
-        return self.process.returncode
 
 
 class Graph:
@@ -206,9 +171,7 @@ def launch(make_ros_env, repo_root):
     graphs: list[Graph] = []
 
     def start(nodes: list[tuple[str, list[str]]]) -> Graph:
-        env = make_ros_env()
-        env["OPENBLAS_NUM_THREADS"] = "1"
-        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(repo_root), env.get("PYTHONPATH")]))
+        env = node_environment(make_ros_env(), repo_root)
         processes = [NodeProcess(m, args, env, repo_root) for m, args in nodes]
         graph = Graph(int(env["ROS_DOMAIN_ID"]), processes)
         graphs.append(graph)

@@ -8,7 +8,6 @@ Each test starts ``python -m mobman_ros.nodes.recorder_node`` in its own ROS dom
 from __future__ import annotations
 
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -49,6 +48,7 @@ from mobman_ros.recording.bag_writer import (
     iter_recovered_messages,
     recover_bag,
 )
+from support.processes import clean_fastdds_shm
 
 with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecation at import
     warnings.simplefilter("ignore", DeprecationWarning)
@@ -266,7 +266,7 @@ def test_sigkill_loses_at_most_max_loss_s_of_messages(publisher_node, start_reco
     try:
         assert recorder.stop(signal.SIGKILL) == -signal.SIGKILL
     finally:
-        _clean_fastdds_shm()
+        clean_fastdds_shm()
 
     bag = recorder.bag_dir()
     (mcap_file,) = bag.glob("*.mcap")
@@ -289,14 +289,6 @@ def test_sigkill_loses_at_most_max_loss_s_of_messages(publisher_node, start_reco
     with AnyReader([fixed]) as reader:
         assert {c.topic: c.msgcount for c in reader.connections} == {
             t: len(v) for t, v in recovered.items()}
-
-
-def _clean_fastdds_shm() -> None:
-    """SIGKILL leaves Fast DDS shared-memory segments behind; remove the orphaned ones."""
-    fastdds = shutil.which("fastdds", path=str(Path(sys.executable).parent))
-    if fastdds is not None:
-        subprocess.run([fastdds, "shm", "clean"], capture_output=True,
-                       timeout=TIMEOUT_S, check=False)
 
 
 # -- QoS choice, without a graph ---------------------------------------------------------------

@@ -12,17 +12,9 @@ import math
 import numpy as np
 from geometry_msgs.msg import Quaternion, Twist, Vector3
 
-# One angle wrap for the whole package: the core's, (-pi, pi].
-from mobman_ros.core.inverse_kinematics import _wrap as wrap_angle
+from mobman_ros.core.inverse_kinematics import _wrap
 
-__all__ = [
-    "quaternion_yaw",
-    "twist_msg",
-    "twist_values",
-    "wrap_angle",
-    "yaw_pitch_quaternion",
-    "yaw_quaternion",
-]
+wrap_angle = _wrap  # angles wrapped to (-pi, pi]: the core's, not a copy of it
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:

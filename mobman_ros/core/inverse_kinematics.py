@@ -59,7 +59,7 @@ def start_configuration(
     theta5 = float(
         np.arctan2(height, rho) - np.arctan2(l6 * np.sin(theta6), l5 + l6 * np.cos(theta6))
     )
-    yaw = float(_wrap(np.arctan2(dy, dx) - heading))
+    yaw = float(wrap_angle(np.arctan2(dy, dx) - heading))
     q0 = np.array([x, y, heading, yaw, theta5, theta6])
     for name, value, (lo, hi) in zip(
         ("yaw", "shoulder", "elbow"), q0[3:], robot.arm_joint_limits, strict=True
@@ -99,7 +99,7 @@ def elbow_from_height(
     forearm = np.arcsin(clipped) if branch > 0 else np.pi - np.arcsin(clipped)
     forearm_d = sine_d / safe_cosine
     forearm_dd = (sine_dd + clipped * forearm_d**2) / safe_cosine
-    return (_wrap(forearm - th5), forearm_d - th5_d, forearm_dd - th5_dd), valid
+    return (wrap_angle(forearm - th5), forearm_d - th5_d, forearm_dd - th5_dd), valid
 
 
 def reach_profile(robot: RobotParams, shoulder: Profile, elbow: Profile) -> Profile:
@@ -228,7 +228,7 @@ def yaw_profile(platform: Profile, ee_xy: Profile, heading: Profile) -> Profile:
     direction_d = cross / norm2
     direction_dd = (cross_d * norm2 - cross * norm2_d) / norm2**2
     th, th_d, th_dd = heading
-    return _wrap(direction - th), direction_d - th_d, direction_dd - th_dd
+    return wrap_angle(direction - th), direction_d - th_d, direction_dd - th_dd
 
 
 def whole_body_state(
@@ -271,6 +271,7 @@ def whole_body_state(
     return q, qd, qdd, speed_ok
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """Wrap angles to (-pi, pi]."""
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-pi, pi] [rad] (the one numpy copy; kernels.py has the compiled
+    scalar one)."""
     return np.pi - np.mod(np.pi - np.asarray(angle, float), 2 * np.pi)

@@ -38,6 +38,7 @@ from mobman_ros.core.inverse_kinematics import (
     start_configuration,
     track_platform,
     whole_body_state,
+    wrap_angle,
 )
 from mobman_ros.core.kinematics import manipulability_of
 from mobman_ros.core.optimizers.base import Evaluation
@@ -157,7 +158,7 @@ class PlanningProblem:
             travel = self.path.sample(np.array([s.duration]))[0][0, :2] - self.via_ee[0][0, :2]
             heading = self.q0[2]
             if np.hypot(*travel) >= 0.1:
-                heading += float(_wrap(np.arctan2(travel[1], travel[0]) - self.q0[2]))
+                heading += float(wrap_angle(np.arctan2(travel[1], travel[0]) - self.q0[2]))
         shoulder = self.q0[4] if s.goal_shoulder is None else s.goal_shoulder
         return float(heading), float(shoulder)
 
@@ -375,7 +376,7 @@ class PlanningProblem:
         )
         ok &= stepped
         direction = np.arctan2(ee_pos[1] - position[:, 1], ee_pos[0] - position[:, 0])
-        yaw = _wrap(direction - heading)
+        yaw = wrap_angle(direction - heading)
         y_lo, y_hi = self._arm_limits[0]
         ok &= (yaw >= y_lo) & (yaw <= y_hi) & (np.abs(np.cos(yaw)) >= MIN_ALONG_HEADING_COSINE)
         ok &= ~self._collides(position, heading, self.scenario.safety_margin)
@@ -480,10 +481,6 @@ def _kernel_constants(problem: PlanningProblem) -> kernels.Constants:
 
 def _at(profile: Profile, index: int) -> Profile:
     return tuple(a[index] for a in profile)  # type: ignore[return-value]
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.pi - np.mod(np.pi - angle, 2 * np.pi)
 
 
 _MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)

@@ -26,6 +26,7 @@ the plan starts, and the same ``time_from_start`` grid, the plan's samples. Ever
 
 from __future__ import annotations
 
+from mobman_ros.core.inverse_kinematics import wrap_angle  # the core's, re-exported
 from mobman_ros.nodes.conversions.diagnostics import (
     LEVELS,
     diagnostic_array,
@@ -57,7 +58,6 @@ from mobman_ros.nodes.conversions.poses import (
     quaternion_yaw,
     twist_msg,
     twist_values,
-    wrap_angle,
     yaw_pitch_quaternion,
     yaw_quaternion,
 )

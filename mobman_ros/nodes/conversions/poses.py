@@ -12,10 +12,6 @@ import math
 import numpy as np
 from geometry_msgs.msg import Quaternion, Twist, Vector3
 
-from mobman_ros.core.inverse_kinematics import _wrap
-
-wrap_angle = _wrap  # angles wrapped to (-pi, pi]: the core's, not a copy of it
-
 
 def yaw_quaternion(yaw: float) -> Quaternion:
     """Rotation by ``yaw`` (rad) about z."""

@@ -24,7 +24,7 @@ import numpy as np
 
 from mobman_ros.core.errors import BlockedError, GoalUnreachableError
 from mobman_ros.core.geometry import point_in_polygon
-from mobman_ros.core.inverse_kinematics import MIN_FOREARM_COSINE, MIN_REACH
+from mobman_ros.core.inverse_kinematics import MIN_FOREARM_COSINE, MIN_REACH, wrap_angle
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.trajectories import sample_times
 
@@ -56,7 +56,7 @@ def reachable_shoulders(
     cosine = branch * np.sqrt(1.0 - clipped**2)
     ok &= np.abs(cosine) >= MIN_FOREARM_COSINE - margin
     forearm = np.arcsin(clipped) if branch > 0 else np.pi - np.arcsin(clipped)
-    elbow = np.pi - np.mod(np.pi - (forearm - shoulder), 2 * np.pi)
+    elbow = wrap_angle(forearm - shoulder)
     ok &= (elbow >= e_lo - margin) & (elbow <= e_hi + margin)
     ok &= l5 * np.cos(shoulder) + l6 * cosine >= MIN_REACH - margin * (l5 + l6)
     return shoulder, ok

@@ -165,9 +165,7 @@ def measure(count: int) -> dict[str, object]:
         done = cv.status_values(
             wait_status(
                 probe,
-                lambda s: (
-                    sn.ROBOT_EXECUTION.matches(s.name) and "done plan " + plan in s.message
-                ),
+                lambda s: sn.ROBOT_EXECUTION.matches(s.name) and "done plan " + plan in s.message,
                 mark,
             )
         )

@@ -106,7 +106,9 @@ def exits_on_signals(main: Callable[..., int]) -> Callable[..., int]:
             return exc.exit_code
         finally:
             for signum in STOP_SIGNALS:
-                signal.signal(signum, signal.SIG_DFL if signum == signal.SIGTERM
-                              else signal.default_int_handler)
+                signal.signal(
+                    signum,
+                    signal.SIG_DFL if signum == signal.SIGTERM else signal.default_int_handler,
+                )
 
     return wrapper

@@ -36,7 +36,10 @@ def test_the_parsers_see_what_they_must() -> None:
     assert make_targets(makefile) == ["all", "foo-bar"]
     assert RUN_MODULE.findall(makefile) == ["foo.bar"]
     assert pins("# c\nnumpy==2.4.6\nnumba==0.68.1  # why\n  pin==4.1.0\n") == [
-        "numpy==2.4.6", "numba==0.68.1", "pin==4.1.0"]
+        "numpy==2.4.6",
+        "numba==0.68.1",
+        "pin==4.1.0",
+    ]
 
 
 def test_readme_names_every_make_target(repo_root: Path, readme: str) -> None:
@@ -67,8 +70,11 @@ def test_readme_layout_names_every_top_level_folder(repo_root: Path, readme: str
     folders = [
         p.name
         for p in sorted(repo_root.iterdir())
-        if p.is_dir() and not p.name.startswith(".") and p.name not in {"runs"}
-        and not p.name.endswith(".egg-info") and p.name not in {"build", "install", "log"}
+        if p.is_dir()
+        and not p.name.startswith(".")
+        and p.name not in {"runs"}
+        and not p.name.endswith(".egg-info")
+        and p.name not in {"build", "install", "log"}
         and any(p.rglob("*.*"))
     ]
     packages = [
@@ -76,7 +82,8 @@ def test_readme_layout_names_every_top_level_folder(repo_root: Path, readme: str
         for p in sorted((repo_root / "mobman_ros").iterdir())
         if p.is_dir() and (p / "__init__.py").exists()
     ]
-    missing = [f for f in folders if not re.search(rf"(^|\s|,){re.escape(f)}[/\s]", layout,
-                                                    re.MULTILINE)]
+    missing = [
+        f for f in folders if not re.search(rf"(^|\s|,){re.escape(f)}[/\s]", layout, re.MULTILINE)
+    ]
     missing += [p for p in packages if p not in layout]
     assert not missing, f"README.md's Layout leaves out {missing}"

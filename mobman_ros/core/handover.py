@@ -53,9 +53,7 @@ def state_at(plan: Plan, elapsed: float) -> tuple[np.ndarray, np.ndarray, np.nda
     return q[0], qd[0], qdd[0]
 
 
-def join_duration(
-    start: tuple[np.ndarray, np.ndarray, np.ndarray], proper: SmoothPath
-) -> float:
+def join_duration(start: tuple[np.ndarray, np.ndarray, np.ndarray], proper: SmoothPath) -> float:
     """Seconds of the join from ``start`` (position, velocity, acceleration (3,)) onto
     ``proper``'s start, on the grid MIN_JOIN_DURATION * JOIN_DURATION_STEP^k.
 

@@ -41,7 +41,6 @@ STATUS_PERIOD_S = 0.5
 KEEP_STAMPS = 8  # stamps whose parts are kept (the latest received) while the plan completes
 
 
-
 class FakeRobotNode(Node):
     """Simulated mobile manipulator following the published plans."""
 

@@ -213,8 +213,8 @@ class SafetyMonitor:
                 f"(swept footprint, margin {self.settings.margin:g} m)",
             )
         ahead = (contact - now_ns) / NS
-        deadline = None if handover_ns is None else handover_ns - int(
-            round(self.settings.start_lead * NS)
+        deadline = (
+            None if handover_ns is None else handover_ns - int(round(self.settings.start_lead * NS))
         )
         if deadline is not None and deadline > now_ns and contact > handover_ns:
             # the fallback: a stop 1 ns after the handover, so that a detour stamped at the

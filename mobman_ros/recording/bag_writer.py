@@ -135,8 +135,9 @@ def dump_offered_qos(profiles: Sequence[OfferedQos]) -> str:
     )
 
 
-def new_bag_directory(output_dir: str | os.PathLike[str], bag_name: str | None = None,
-                      now: datetime | None = None) -> Path:
+def new_bag_directory(
+    output_dir: str | os.PathLike[str], bag_name: str | None = None, now: datetime | None = None
+) -> Path:
     """Create and return a new, empty bag directory under ``output_dir`` (created if needed).
 
     The name is ``bag_name``, or the local start time ``YYYYmmdd_HHMMSS``; when that
@@ -176,13 +177,21 @@ class BagWriter:
     Timestamps are ns since the Unix epoch. Use ``add_topic`` before ``write`` for a topic.
     """
 
-    def __init__(self, bag_dir: str | os.PathLike[str], *, chunk_size: int = 1024 * 1024,
-                 ros_distro: str = "jazzy", library: str = "mobman_ros recorder") -> None:
+    def __init__(
+        self,
+        bag_dir: str | os.PathLike[str],
+        *,
+        chunk_size: int = 1024 * 1024,
+        ros_distro: str = "jazzy",
+        library: str = "mobman_ros recorder",
+    ) -> None:
         self.path = Path(bag_dir)
         self.path.mkdir(parents=True, exist_ok=True)
         if any(self.path.iterdir()):
-            raise FileExistsError(f"bag directory {self.path} is not empty: refusing to "
-                                  "overwrite; pass a new directory (see new_bag_directory)")
+            raise FileExistsError(
+                f"bag directory {self.path} is not empty: refusing to "
+                "overwrite; pass a new directory (see new_bag_directory)"
+            )
         self.mcap_path = self.path / f"{self.path.name}_0.mcap"
         self.metadata_path = self.path / "metadata.yaml"
         self._ros_distro = ros_distro
@@ -195,16 +204,20 @@ class BagWriter:
         self._finished = False
         self._dirty = False  # metadata.yaml is behind what has been written
         self._stream: BinaryIO = open(self.mcap_path, "xb")  # closed in finish()
-        self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=CompressionType.ZSTD)
+        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library=library)
         self._stream.flush()
         self._write_metadata_file()
 
     # -- topics and messages --------------------------------------------------------------
 
-    def add_topic(self, topic: str, msg_type: str, offered_qos: Sequence[OfferedQos] = (),
-                  definition: MessageDefinition | None = None) -> None:
+    def add_topic(
+        self,
+        topic: str,
+        msg_type: str,
+        offered_qos: Sequence[OfferedQos] = (),
+        definition: MessageDefinition | None = None,
+    ) -> None:
         """Register ``topic`` of ``msg_type`` ('pkg/msg/Type'), recording the publishers'
         offered QoS profiles. The schema is written once per type: ``definition``, or the
         full definition read from the installed .msg files (an empty schema of encoding
@@ -215,8 +228,10 @@ class BagWriter:
             known = self._topics.get(topic)
             if known is not None:
                 if known.msg_type != msg_type:
-                    raise ValueError(f"topic {topic} is already recorded as {known.msg_type}, "
-                                     f"not {msg_type}: one type per topic")
+                    raise ValueError(
+                        f"topic {topic} is already recorded as {known.msg_type}, "
+                        f"not {msg_type}: one type per topic"
+                    )
                 return
             type_hash = ""
             if msg_type not in self._schema_ids:
@@ -229,20 +244,33 @@ class BagWriter:
                     # rosbag2's fallback: keep the data, leave the definition unknown.
                     name, encoding, data = msg_type, "unknown", b""
                 self._schema_ids[msg_type] = self._writer.register_schema(
-                    name=name, encoding=encoding, data=data)
+                    name=name, encoding=encoding, data=data
+                )
             else:
-                type_hash = next(t.type_hash for t in self._topics.values()
-                                 if t.msg_type == msg_type)
+                type_hash = next(
+                    t.type_hash for t in self._topics.values() if t.msg_type == msg_type
+                )
             qos = tuple(offered_qos)
             channel_id = self._writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=self._schema_ids[msg_type],
-                metadata={"offered_qos_profiles": dump_offered_qos(qos),
-                          "topic_type_hash": type_hash})
+                topic=topic,
+                message_encoding="cdr",
+                schema_id=self._schema_ids[msg_type],
+                metadata={
+                    "offered_qos_profiles": dump_offered_qos(qos),
+                    "topic_type_hash": type_hash,
+                },
+            )
             self._topics[topic] = _Topic(topic, msg_type, qos, type_hash, channel_id)
             self._dirty = True
 
-    def write(self, topic: str, data: bytes, log_time_ns: int,
-              publish_time_ns: int | None = None, sequence: int | None = None) -> None:
+    def write(
+        self,
+        topic: str,
+        data: bytes,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+        sequence: int | None = None,
+    ) -> None:
         """Append one serialized (CDR) message; ``log_time_ns`` is when it was received."""
         with self._lock:
             self._check_open()
@@ -253,15 +281,20 @@ class BagWriter:
                 sequence = entry.next_sequence
             entry.next_sequence = sequence + 1
             self._writer.add_message(
-                channel_id=entry.channel_id, log_time=log_time_ns, data=data,
+                channel_id=entry.channel_id,
+                log_time=log_time_ns,
+                data=data,
                 publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                sequence=sequence & 0xFFFFFFFF)
+                sequence=sequence & 0xFFFFFFFF,
+            )
             entry.message_count += 1
             self._dirty = True
-            self._first_ns = log_time_ns if self._first_ns is None else min(self._first_ns,
-                                                                             log_time_ns)
-            self._last_ns = log_time_ns if self._last_ns is None else max(self._last_ns,
-                                                                           log_time_ns)
+            self._first_ns = (
+                log_time_ns if self._first_ns is None else min(self._first_ns, log_time_ns)
+            )
+            self._last_ns = (
+                log_time_ns if self._last_ns is None else max(self._last_ns, log_time_ns)
+            )
 
     @property
     def message_counts(self) -> dict[str, int]:
@@ -293,8 +326,13 @@ class BagWriter:
                 return
             self._writer.flush()
             self._writer.add_metadata(
-                "rosbag2", {"serialized_metadata": yaml.safe_dump(
-                    self._metadata()["rosbag2_bagfile_information"], sort_keys=False)})
+                "rosbag2",
+                {
+                    "serialized_metadata": yaml.safe_dump(
+                        self._metadata()["rosbag2_bagfile_information"], sort_keys=False
+                    )
+                },
+            )
             self._writer.finish()
             self._stream.flush()
             os.fsync(self._stream.fileno())
@@ -319,35 +357,41 @@ class BagWriter:
         start = self._opened_ns if self._first_ns is None else self._first_ns
         duration = 0 if self._last_ns is None else self._last_ns - start
         count = sum(t.message_count for t in self._topics.values())
-        return {"rosbag2_bagfile_information": {
-            "version": METADATA_VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": count,
-            "topics_with_message_count": [
-                {"topic_metadata": {
-                    "name": t.name,
-                    "type": t.msg_type,
-                    "serialization_format": "cdr",
-                    "offered_qos_profiles": [q.to_dict() for q in t.offered_qos],
-                    "type_description_hash": t.type_hash,
-                 },
-                 "message_count": t.message_count}
-                for t in self._topics.values()
-            ],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [self.mcap_path.name],
-            "files": [{
-                "path": self.mcap_path.name,
-                "starting_time": {"nanoseconds_since_epoch": start},
+        return {
+            "rosbag2_bagfile_information": {
+                "version": METADATA_VERSION,
+                "storage_identifier": "mcap",
                 "duration": {"nanoseconds": duration},
+                "starting_time": {"nanoseconds_since_epoch": start},
                 "message_count": count,
-            }],
-            "custom_data": None,
-            "ros_distro": self._ros_distro,
-        }}
+                "topics_with_message_count": [
+                    {
+                        "topic_metadata": {
+                            "name": t.name,
+                            "type": t.msg_type,
+                            "serialization_format": "cdr",
+                            "offered_qos_profiles": [q.to_dict() for q in t.offered_qos],
+                            "type_description_hash": t.type_hash,
+                        },
+                        "message_count": t.message_count,
+                    }
+                    for t in self._topics.values()
+                ],
+                "compression_format": "",
+                "compression_mode": "",
+                "relative_file_paths": [self.mcap_path.name],
+                "files": [
+                    {
+                        "path": self.mcap_path.name,
+                        "starting_time": {"nanoseconds_since_epoch": start},
+                        "duration": {"nanoseconds": duration},
+                        "message_count": count,
+                    }
+                ],
+                "custom_data": None,
+                "ros_distro": self._ros_distro,
+            }
+        }
 
     def _write_metadata_file(self) -> None:
         """Replace metadata.yaml atomically (write a temporary file, then rename)."""
@@ -358,15 +402,15 @@ class BagWriter:
         self._dirty = False
 
 
-def iter_recovered_messages(mcap_path: str | os.PathLike[str]
-                            ) -> Iterator[tuple[Schema | None, Channel, Message]]:
+def iter_recovered_messages(
+    mcap_path: str | os.PathLike[str],
+) -> Iterator[tuple[Schema | None, Channel, Message]]:
     """Every message in the complete records of an MCAP file, in file order, also when the
     file was cut short (writer killed: no summary, no footer, maybe half a chunk). Reading
     stops silently at the first incomplete or unreadable record; chunk CRCs are checked, so
     a cut chunk yields nothing rather than garbage."""
     with open(mcap_path, "rb") as stream:
-        messages = NonSeekingReader(stream, validate_crcs=True).iter_messages(
-            log_time_order=False)
+        messages = NonSeekingReader(stream, validate_crcs=True).iter_messages(log_time_order=False)
         while True:
             try:
                 item = next(messages)
@@ -377,8 +421,9 @@ def iter_recovered_messages(mcap_path: str | os.PathLike[str]
             yield item
 
 
-def recover_bag(bag_dir: str | os.PathLike[str],
-                output_dir: str | os.PathLike[str] | None = None) -> Path:
+def recover_bag(
+    bag_dir: str | os.PathLike[str], output_dir: str | os.PathLike[str] | None = None
+) -> Path:
     """Copy the readable part of a bag whose MCAP was cut short (recorder killed) into a
     new, finished bag that any reader opens; returns the new bag directory.
 
@@ -391,8 +436,9 @@ def recover_bag(bag_dir: str | os.PathLike[str],
     if not mcap_files:
         raise FileNotFoundError(f"no .mcap file in {source}")
     name = source.name if source.is_dir() else source.stem
-    target = new_bag_directory(source.parent if output_dir is None else output_dir,
-                               f"{name}_recovered")
+    target = new_bag_directory(
+        source.parent if output_dir is None else output_dir, f"{name}_recovered"
+    )
     with BagWriter(target) as writer:
         for mcap_file in mcap_files:
             for schema, channel, message in iter_recovered_messages(mcap_file):
@@ -400,14 +446,24 @@ def recover_bag(bag_dir: str | os.PathLike[str],
                     definition = None
                     if schema is not None and schema.encoding in {"ros2msg", "ros2idl"}:
                         definition = MessageDefinition(
-                            schema.name, schema.encoding, schema.data.decode(),
-                            channel.metadata.get("topic_type_hash", ""))
+                            schema.name,
+                            schema.encoding,
+                            schema.data.decode(),
+                            channel.metadata.get("topic_type_hash", ""),
+                        )
                     writer.add_topic(
-                        channel.topic, schema.name if schema is not None else "",
+                        channel.topic,
+                        schema.name if schema is not None else "",
                         parse_offered_qos(channel.metadata.get("offered_qos_profiles", "")),
-                        definition)
-                writer.write(channel.topic, message.data, message.log_time,
-                             message.publish_time, message.sequence)
+                        definition,
+                    )
+                writer.write(
+                    channel.topic,
+                    message.data,
+                    message.log_time,
+                    message.publish_time,
+                    message.sequence,
+                )
     return target
 
 
@@ -427,9 +483,14 @@ class SpooledBagWriter:
     ``close()`` drains what is queued, finishes the bag and joins the thread.
     """
 
-    def __init__(self, writer: BagWriter, flush_period_s: float, *,
-                 drain_period_s: float = 0.02,
-                 on_error: Callable[[BaseException], None] | None = None) -> None:
+    def __init__(
+        self,
+        writer: BagWriter,
+        flush_period_s: float,
+        *,
+        drain_period_s: float = 0.02,
+        on_error: Callable[[BaseException], None] | None = None,
+    ) -> None:
         if not flush_period_s > 0.0:
             raise ValueError(f"flush_period_s must be > 0 s, got {flush_period_s!r}")
         self.writer = writer
@@ -446,13 +507,13 @@ class SpooledBagWriter:
         self._thread.start()
         return self
 
-    def add_topic(self, topic: str, msg_type: str, offered_qos: Sequence[OfferedQos] = ()
-                  ) -> None:
+    def add_topic(self, topic: str, msg_type: str, offered_qos: Sequence[OfferedQos] = ()) -> None:
         """Queue the registration of a topic (before any of its messages)."""
         self._queue.append(("topic", topic, msg_type, tuple(offered_qos)))
 
-    def write(self, topic: str, data: bytes, log_time_ns: int,
-              publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
         """Queue one serialized message."""
         self._queue.append(("message", topic, data, log_time_ns, publish_time_ns))
 

@@ -46,10 +46,25 @@ _TYPE_NAME = re.compile(rf"^({_ROS_NAME})/(?:({_ROS_NAME})/)?({_ROS_NAME})$")
 _MSG_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 # Included types in an .idl ("foo_msgs/msg/Bar" in '#include "foo_msgs/msg/Bar.idl"').
 _IDL_INCLUDE = re.compile(r"(?:^|\n)#include\s+(?:\"|<)([a-zA-Z0-9_/]+)\.idl(?:\"|>)")
-_PRIMITIVES = frozenset({
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-    "int32", "uint32", "int64", "uint64", "string", "wstring",
-})
+_PRIMITIVES = frozenset(
+    {
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    }
+)
 
 
 class MessageDefinitionNotFound(LookupError):
@@ -83,8 +98,7 @@ def _split_type_name(type_name: str) -> tuple[str, str, str]:
     match = _TYPE_NAME.match(type_name)
     if match is None:
         raise ValueError(
-            f"message type name {type_name!r} not understood: expected 'pkg/msg/Type' "
-            "or 'pkg/Type'"
+            f"message type name {type_name!r} not understood: expected 'pkg/msg/Type' or 'pkg/Type'"
         )
     pkg, namespace, name = match.groups()
     return pkg, namespace or "msg", name

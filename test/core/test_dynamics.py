@@ -106,8 +106,9 @@ def test_forward_acceleration_with_arm_along_the_heading_splits_equally():
     tau = actuator_torques(ROBOT, q, qd, qdd)
     np.testing.assert_allclose(tau[:, 0], R_WHEEL * M_TOTAL * accel / 2)
     np.testing.assert_allclose(tau[:, 1], tau[:, 0])
-    np.testing.assert_allclose(lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)),
-                               0.0, atol=1e-9)
+    np.testing.assert_allclose(
+        lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)), 0.0, atol=1e-9
+    )
     np.testing.assert_allclose(tau[:, 2], 0.0, atol=1e-9)
     np.testing.assert_allclose(tau[:, 3], G * S_ARM)
     np.testing.assert_allclose(tau[:, 4], G * M6 * L6 / 2)
@@ -125,8 +126,9 @@ def test_forward_acceleration_with_arm_straight_up():
     yaw = q[:, 3]
     np.testing.assert_allclose(tau[:, 0], R_WHEEL * M_TOTAL * accel / 2)
     np.testing.assert_allclose(tau[:, 1], tau[:, 0])
-    np.testing.assert_allclose(lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)),
-                               0.0, atol=1e-9)
+    np.testing.assert_allclose(
+        lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)), 0.0, atol=1e-9
+    )
     np.testing.assert_allclose(tau[:, 2], 0.0, atol=1e-9)
     np.testing.assert_allclose(tau[:, 3], -accel * S_ARM * np.cos(yaw), atol=1e-9)
     np.testing.assert_allclose(tau[:, 4], -accel * M6 * L6 / 2 * np.cos(yaw), atol=1e-9)
@@ -145,12 +147,14 @@ def test_yaw_acceleration_with_arm_straight_up_needs_only_the_platform_inertia()
     q = _states(HEADINGS, YAWS, UP, 0.0)
     qd, qdd = _spin(q, alpha)
     tau = actuator_torques(ROBOT, q, qd, qdd)
-    np.testing.assert_allclose(tau[:, 0] - tau[:, 1], 2 * R_WHEEL * ROBOT.yaw_inertia * alpha
-                               / TRACK)
+    np.testing.assert_allclose(
+        tau[:, 0] - tau[:, 1], 2 * R_WHEEL * ROBOT.yaw_inertia * alpha / TRACK
+    )
     np.testing.assert_allclose(tau[:, 0] + tau[:, 1], 0.0, atol=1e-9)
     np.testing.assert_allclose(tau[:, 2:], 0.0, atol=1e-9)
-    np.testing.assert_allclose(lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)),
-                               0.0, atol=1e-9)
+    np.testing.assert_allclose(
+        lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)), 0.0, atol=1e-9
+    )
 
 
 def test_yaw_acceleration_with_arm_straight_out():
@@ -166,13 +170,17 @@ def test_yaw_acceleration_with_arm_straight_out():
     yaw = q[:, 3]
     i_total = ROBOT.yaw_inertia + I_ARM_HORIZONTAL
     np.testing.assert_allclose(tau[:, 0] - tau[:, 1], 2 * R_WHEEL * i_total * alpha / TRACK)
-    np.testing.assert_allclose(tau[:, 0] + tau[:, 1], -R_WHEEL * alpha * S_ARM * np.sin(yaw),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        tau[:, 0] + tau[:, 1], -R_WHEEL * alpha * S_ARM * np.sin(yaw), atol=1e-9
+    )
     np.testing.assert_allclose(tau[:, 2], I_ARM_HORIZONTAL * alpha)
     np.testing.assert_allclose(tau[:, 3], G * S_ARM)
     np.testing.assert_allclose(tau[:, 4], G * M6 * L6 / 2)
-    np.testing.assert_allclose(lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)),
-                               alpha * S_ARM * np.cos(yaw), atol=1e-9)
+    np.testing.assert_allclose(
+        lateral_force(ROBOT, q, generalized_forces(ROBOT, q, qd, qdd)),
+        alpha * S_ARM * np.cos(yaw),
+        atol=1e-9,
+    )
 
 
 def _circle(shoulder, yaws, radius=2.5, speed=1.2, centre=(0.4, -0.7)):
@@ -185,8 +193,17 @@ def _circle(shoulder, yaws, radius=2.5, speed=1.2, centre=(0.4, -0.7)):
     t, yaw = t.ravel(), yaw.ravel()
     c, s = np.cos(omega * t), np.sin(omega * t)
     zero = np.zeros_like(t)
-    q = np.stack([centre[0] + radius * c, centre[1] + radius * s, omega * t + UP, yaw,
-                  zero + shoulder, zero], axis=-1)
+    q = np.stack(
+        [
+            centre[0] + radius * c,
+            centre[1] + radius * s,
+            omega * t + UP,
+            yaw,
+            zero + shoulder,
+            zero,
+        ],
+        axis=-1,
+    )
     qd = np.stack([-speed * s, speed * c, zero + omega, zero, zero, zero], axis=-1)
     qdd = np.stack([-speed * omega * c, -speed * omega * s, zero, zero, zero, zero], axis=-1)
     return q, qd, qdd, omega, radius
@@ -211,11 +228,13 @@ def test_circle_with_arm_straight_out():
     yaw = q[:, 3]
     w2 = omega**2
     generalized = generalized_forces(ROBOT, q, qd, qdd)
-    np.testing.assert_allclose(lateral_force(ROBOT, q, generalized),
-                               w2 * (M_TOTAL * radius - S_ARM * np.sin(yaw)))
+    np.testing.assert_allclose(
+        lateral_force(ROBOT, q, generalized), w2 * (M_TOTAL * radius - S_ARM * np.sin(yaw))
+    )
     tau = actuator_torques(ROBOT, q, qd, qdd)
-    np.testing.assert_allclose(tau[:, 0] + tau[:, 1], -R_WHEEL * w2 * S_ARM * np.cos(yaw),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        tau[:, 0] + tau[:, 1], -R_WHEEL * w2 * S_ARM * np.cos(yaw), atol=1e-9
+    )
     np.testing.assert_allclose(generalized[:, 2], w2 * radius * S_ARM * np.cos(yaw), atol=1e-9)
     np.testing.assert_allclose(tau[:, 2], w2 * radius * S_ARM * np.cos(yaw), atol=1e-9)
     np.testing.assert_allclose(tau[:, 3], G * S_ARM)
@@ -277,9 +296,14 @@ def _rolling_trajectory(t):
     num, den = x1 * y2 - y1 * x2, x1**2 + y1**2
     num_d, den_d = x1 * y3 - y1 * x3, 2 * (x1 * x2 + y1 * y2)
     arm, arm_d, arm_dd = _sines(5, 3, t)
-    q = np.column_stack([0.8 * t + 0.3 * np.sin(1.3 * t),
-                         0.5 * np.sin(0.9 * t) + 0.2 * np.cos(1.7 * t),
-                         np.arctan2(y1, x1), arm])
+    q = np.column_stack(
+        [
+            0.8 * t + 0.3 * np.sin(1.3 * t),
+            0.5 * np.sin(0.9 * t) + 0.2 * np.cos(1.7 * t),
+            np.arctan2(y1, x1),
+            arm,
+        ]
+    )
     qd = np.column_stack([x1, y1, num / den, arm_d])
     qdd = np.column_stack([x2, y2, (num_d * den - num * den_d) / den**2, arm_dd])
     return q, qd, qdd
@@ -315,18 +339,36 @@ def _lagrangian_forces(q, qd, qdd, dt=1e-4, h_rate=1e-3, h_pos=1e-5):
     eye = np.eye(6)
 
     def momentum(q_, qd_):  # dT/dqd: T is quadratic in qd, so central differences are exact
-        return np.stack([(kinetic_energy(ROBOT, q_, qd_ + h_rate * e)
-                          - kinetic_energy(ROBOT, q_, qd_ - h_rate * e)) / (2 * h_rate)
-                         for e in eye], axis=-1)
+        return np.stack(
+            [
+                (
+                    kinetic_energy(ROBOT, q_, qd_ + h_rate * e)
+                    - kinetic_energy(ROBOT, q_, qd_ - h_rate * e)
+                )
+                / (2 * h_rate)
+                for e in eye
+            ],
+            axis=-1,
+        )
 
     def along(sign):  # the state dt later / earlier on the path with constant qdd
         return q + sign * dt * qd + 0.5 * dt**2 * qdd, qd + sign * dt * qdd
 
     momentum_rate = (momentum(*along(1)) - momentum(*along(-1))) / (2 * dt)
-    lagrangian_slope = np.stack([
-        ((kinetic_energy(ROBOT, q + h_pos * e, qd) - potential_energy(ROBOT, q + h_pos * e))
-         - (kinetic_energy(ROBOT, q - h_pos * e, qd) - potential_energy(ROBOT, q - h_pos * e)))
-        / (2 * h_pos) for e in eye], axis=-1)
+    lagrangian_slope = np.stack(
+        [
+            (
+                (kinetic_energy(ROBOT, q + h_pos * e, qd) - potential_energy(ROBOT, q + h_pos * e))
+                - (
+                    kinetic_energy(ROBOT, q - h_pos * e, qd)
+                    - potential_energy(ROBOT, q - h_pos * e)
+                )
+            )
+            / (2 * h_pos)
+            for e in eye
+        ],
+        axis=-1,
+    )
     return momentum_rate - lagrangian_slope
 
 
@@ -344,9 +386,18 @@ def test_newton_euler_matches_lagrange_equations():
 
 
 def test_other_robot_parameters_are_used():
-    robot = RobotParams(platform_mass=25.0, platform_inertia=3.0, column_length=0.6,
-                        upper_arm_length=0.8, upper_arm_mass=3.0, forearm_length=0.5,
-                        forearm_mass=1.5, gravity=9.0, wheel_radius=0.1, track=0.6)
+    robot = RobotParams(
+        platform_mass=25.0,
+        platform_inertia=3.0,
+        column_length=0.6,
+        upper_arm_length=0.8,
+        upper_arm_mass=3.0,
+        forearm_length=0.5,
+        forearm_mass=1.5,
+        gravity=9.0,
+        wheel_radius=0.1,
+        track=0.6,
+    )
     q = _states([0.3], [0.0], 0.0, 0.0)
     zero = np.zeros_like(q)
     s_arm = 3.0 * 0.4 + 1.5 * (0.8 + 0.25)
@@ -375,8 +426,9 @@ def test_batched_calls_equal_elementwise_calls():
             one = generalized_forces(ROBOT, q[i, j], qd[i, j], qdd[i, j])
             assert one.shape == (6,)
             np.testing.assert_allclose(generalized[i, j], one, rtol=1e-13, atol=1e-12)
-            np.testing.assert_allclose(tau[i, j], actuator_torques(ROBOT, q[i, j], qd[i, j],
-                                                                   qdd[i, j]), atol=1e-12)
+            np.testing.assert_allclose(
+                tau[i, j], actuator_torques(ROBOT, q[i, j], qd[i, j], qdd[i, j]), atol=1e-12
+            )
             np.testing.assert_allclose(kinetic[i, j], kinetic_energy(ROBOT, q[i, j], qd[i, j]))
             np.testing.assert_allclose(potential[i, j], potential_energy(ROBOT, q[i, j]))
             np.testing.assert_allclose(lateral[i, j], lateral_force(ROBOT, q[i, j], one))

@@ -106,7 +106,8 @@ def test_a_path_too_fast_for_the_wheels_says_how_long_to_give_it(general):
 def test_a_goal_shoulder_that_cannot_reach_the_end_is_named_first(general):
     # the paper's method holds the goal shoulder fixed; the general method's is a gene
     scenario = general.with_changes(
-        waypoints=np.array([[2.0, 0.0, 1.0], [-0.5, 1.0, 0.6]]), goal_shoulder=0.9,
+        waypoints=np.array([[2.0, 0.0, 1.0], [-0.5, 1.0, 0.6]]),
+        goal_shoulder=0.9,
         method="paper",
     )
     result = plan_scenario(scenario)

@@ -75,11 +75,14 @@ def _stop_after(allowed):
 
 
 def _history_rows(result):
-    return [(h.generation, h.best_cost, h.mean_cost, h.best_so_far, h.valid_count,
-             h.evaluations) for h in result.history]
+    return [
+        (h.generation, h.best_cost, h.mean_cost, h.best_so_far, h.valid_count, h.evaluations)
+        for h in result.history
+    ]
 
 
 # --- decoding (eq 40) ----------------------------------------------------------------
+
 
 def test_decode_ends_and_a_hand_computed_middle():
     lower, upper = np.array([-5.0, 0.0, 2.0]), np.array([5.0, 1.0, 3.0])
@@ -88,7 +91,7 @@ def test_decode_ends_and_a_hand_computed_middle():
     np.testing.assert_array_equal(decode(zeros, lower, upper, 10)[0], lower)
     np.testing.assert_array_equal(decode(ones, lower, upper, 10)[0], upper)
     # plain binary, MSB first: 1000000000 = 512, 0000000011 = 3, 1111111110 = 1022
-    bits = "1000000000" "0000000011" "1111111110"
+    bits = "100000000000000000111111111110"
     genome = np.array([[int(b) for b in bits]], np.uint8)
     expected = [-5.0 + 10.0 * 512 / 1023, 3 / 1023, 2.0 + 1022 / 1023]
     np.testing.assert_allclose(decode(genome, lower, upper, 10)[0], expected, rtol=0, atol=1e-12)
@@ -102,11 +105,13 @@ def test_encode_inverts_decode_within_half_a_step():
     step = (upper - lower) / 255
     assert np.all(np.abs(back - x) <= step / 2 + 1e-12)
     genomes = rng.integers(0, 2, (50, 16), dtype=np.uint8)
-    np.testing.assert_array_equal(encode(decode(genomes, lower, upper, 8), lower, upper, 8),
-                                  genomes)
+    np.testing.assert_array_equal(
+        encode(decode(genomes, lower, upper, 8), lower, upper, 8), genomes
+    )
 
 
 # --- selection -----------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("n", [8, 13])
 def test_remainder_selection_floor_counts_and_mean_counts(n):
@@ -132,8 +137,9 @@ def test_remainder_selection_floor_counts_and_mean_counts(n):
 
 def test_remainder_selection_all_zero_is_uniform_and_bad_fitness_refused():
     rng = np.random.default_rng(3)
-    chosen = np.concatenate([stochastic_remainder_selection(np.zeros(5), 10, rng)
-                             for _ in range(4000)])
+    chosen = np.concatenate(
+        [stochastic_remainder_selection(np.zeros(5), 10, rng) for _ in range(4000)]
+    )
     share = np.bincount(chosen, minlength=5) / chosen.size
     assert np.all(np.abs(share - 0.2) <= 5 * math.sqrt(0.2 * 0.8 / chosen.size))
     with pytest.raises(ScenarioError, match="fitness"):
@@ -144,6 +150,7 @@ def test_remainder_selection_all_zero_is_uniform_and_bad_fitness_refused():
 
 # --- fitness (eq 42) and scaling --------------------------------------------------------
 
+
 def test_fitness_penalty_and_invalid():
     evaluation = Evaluation(
         cost=np.array([1.0, 2.0, 2.0, 5.0, np.nan, 5.0]),
@@ -153,8 +160,9 @@ def test_fitness_penalty_and_invalid():
     f = fitness(evaluation, 0.05)
     f_max = 1.01 / 0.95 * 5.0
     assert cost_ceiling(evaluation.cost, evaluation.valid, 0.05) == pytest.approx(f_max)
-    np.testing.assert_allclose(f, [f_max - 1, f_max - 2, 0.95 * f_max - 2, f_max - 5, 0.0,
-                                   0.95 * f_max - 5])
+    np.testing.assert_allclose(
+        f, [f_max - 1, f_max - 2, 0.95 * f_max - 2, f_max - 5, 0.0, 0.95 * f_max - 5]
+    )
     assert f[4] == 0.0
     assert f[2] < f[1]  # a torque violator below an equal-cost non-violator
     assert np.all(f[evaluation.valid] > 0)  # even the costliest violator
@@ -187,6 +195,7 @@ def test_scaling_branches_by_hand():
 
 # --- crossover, mutation, immigration ---------------------------------------------------
 
+
 def test_mutation_flip_rate():
     rng = np.random.default_rng(11)
     genomes = rng.integers(0, 2, (2000, 100), dtype=np.uint8)
@@ -209,9 +218,11 @@ def test_crossover_children_are_head_of_one_parent_and_tail_of_the_other():
         c0, c1 = children[2 * k], children[2 * k + 1]
         if np.array_equal(c0, a) and np.array_equal(c1, b):
             continue
-        found = [c for c in range(1, length)
-                 if np.array_equal(c0, np.r_[a[:c], b[c:]])
-                 and np.array_equal(c1, np.r_[b[:c], a[c:]])]
+        found = [
+            c
+            for c in range(1, length)
+            if np.array_equal(c0, np.r_[a[:c], b[c:]]) and np.array_equal(c1, np.r_[b[:c], a[c:]])
+        ]
         assert len(found) == 1, f"pair {k} is not a single-point crossover"
         cuts.append(found[0])
     assert abs(len(cuts) / pairs - 0.8) <= 5 * math.sqrt(0.8 * 0.2 / pairs)
@@ -231,16 +242,26 @@ def test_immigration_replaces_exactly_count_rows():
 
 # --- ranking and archive --------------------------------------------------------------
 
+
 def test_penalised_cost_and_archive_ranking():
-    key = penalised_cost(np.array([1.0, 0.5, 0.2, np.nan]), np.array([True, True, False, True]),
-                         np.array([True, False, True, True]), 0.75)
+    key = penalised_cost(
+        np.array([1.0, 0.5, 0.2, np.nan]),
+        np.array([True, True, False, True]),
+        np.array([True, False, True, True]),
+        0.75,
+    )
     np.testing.assert_array_equal(key, [1.0, 1.25, np.inf, np.inf])
     archive = CandidateArchive(dimension=1, keep=3, penalty_fraction=0.05)
     x = np.array([[0.1], [0.2], [0.3], [0.4]])
-    archive.add(x, Evaluation(np.array([1.0, 0.5, 10.0, 3.0]), np.ones(4, bool),
-                              np.array([True, False, True, True])))
-    archive.add(x[:2], Evaluation(np.array([1.0, 0.5]), np.ones(2, bool),
-                                  np.array([True, False])))  # seen again: no duplicates
+    archive.add(
+        x,
+        Evaluation(
+            np.array([1.0, 0.5, 10.0, 3.0]), np.ones(4, bool), np.array([True, False, True, True])
+        ),
+    )
+    archive.add(
+        x[:2], Evaluation(np.array([1.0, 0.5]), np.ones(2, bool), np.array([True, False]))
+    )  # seen again: no duplicates
     # run f_max = 1.01 / 0.95 * 10, penalty = 0.05 f_max = 0.5316: 0.5 + 0.53 > 1.0
     ranked = archive.ranked()
     assert [c.cost for c in ranked] == [1.0, 0.5, 3.0]
@@ -248,6 +269,7 @@ def test_penalised_cost_and_archive_ranking():
 
 
 # --- the GA -----------------------------------------------------------------------------
+
 
 def test_genetic_default_budget_history_and_bounds():
     objective = ShiftedQuadratic(torque_breaks=lambda x: x[:, 1] < -4.0)
@@ -277,8 +299,9 @@ def test_genetic_reaches_near_the_optimum(seed):
     assert result.best.cost < 1.0
     assert result.best.cost < result.history[0].best_cost / 2
     best = np.array([h.best_cost for h in result.history])
-    np.testing.assert_array_equal([h.best_so_far for h in result.history],
-                                  np.minimum.accumulate(best))
+    np.testing.assert_array_equal(
+        [h.best_so_far for h in result.history], np.minimum.accumulate(best)
+    )
 
 
 def test_genetic_beats_random_search_on_average():
@@ -289,8 +312,9 @@ def test_genetic_beats_random_search_on_average():
 
 
 def test_genetic_prefers_torque_abiding_over_cheaper_violators():
-    objective = ShiftedQuadratic(optimum=[-1.0, 1.0, 1.0, 1.0],
-                                 torque_breaks=lambda x: x[:, 0] < 0.0)
+    objective = ShiftedQuadratic(
+        optimum=[-1.0, 1.0, 1.0, 1.0], torque_breaks=lambda x: x[:, 0] < 0.0
+    )
     result = run_genetic(objective, GeneticSettings(seed=0))
     assert result.best.torque_ok and result.best.x[0] >= 0.0
     assert min(objective.violator_costs) < result.best.cost  # ranked after, by the penalty
@@ -323,6 +347,7 @@ def test_genetic_with_nothing_valid():
 
 # --- settings ----------------------------------------------------------------------------
 
+
 def test_settings_defaults_round_trip_and_refusals():
     settings = GeneticSettings()
     assert (settings.population_size, settings.generations) == (50, 40)
@@ -330,9 +355,17 @@ def test_settings_defaults_round_trip_and_refusals():
     assert GeneticSettings.from_dict({"population_size": 20.0}).population_size == 20
     with pytest.raises(ScenarioError, match="unknown ga parameter.*popsize"):
         GeneticSettings.from_dict({"popsize": 10})
-    bad = {"population_size": 1, "generations": 0, "crossover_probability": 1.5,
-           "mutation_probability": -0.1, "bits_per_parameter": 40, "immigration_fraction": 2.0,
-           "scaling_multiple": 1.0, "penalty_fraction": 1.0, "seed": -1}
+    bad = {
+        "population_size": 1,
+        "generations": 0,
+        "crossover_probability": 1.5,
+        "mutation_probability": -0.1,
+        "bits_per_parameter": 40,
+        "immigration_fraction": 2.0,
+        "scaling_multiple": 1.0,
+        "penalty_fraction": 1.0,
+        "seed": -1,
+    }
     for name, value in bad.items():
         with pytest.raises(ScenarioError, match=f"ga.{name} must be"):
             GeneticSettings(**{name: value})
@@ -351,6 +384,7 @@ def test_bad_objective_bounds_refused():
 
 
 # --- random search and registry ----------------------------------------------------------
+
 
 def test_random_search_budget_batches_and_cancel():
     objective = ShiftedQuadratic()

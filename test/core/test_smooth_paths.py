@@ -306,8 +306,10 @@ def running(general):
 def test_a_handover_continues_q_and_qd(general, running, elapsed, joined):
     q, qd, qdd = state_at(running, elapsed)
     here = forward_kinematics(general.robot, q)
-    path = np.array([here + [0.0, 0.2, 0.0], [-1.8, 1.6, 1.7]]) if joined else np.array(
-        [[-1.5, 1.8, 1.6]]
+    path = (
+        np.array([here + [0.0, 0.2, 0.0], [-1.8, 1.6, 1.7]])
+        if joined
+        else np.array([[-1.5, 1.8, 1.6]])
     )
     scenario = scenario_from_state(general, q, path, qd=qd, qdd=qdd)
     assert (scenario.join_duration > 0.0) == joined

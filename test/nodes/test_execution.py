@@ -265,8 +265,11 @@ def test_a_handover_after_a_late_start_keeps_the_shift_and_joins_without_a_jump(
     run(follower, handover + late + int(second.plan.duration * NS) + NS, log)
     states = [e.state for e in follower.events]
     assert "refused" not in states and states.count("preempted") == 1 and states[-1] == "done"
-    switch = next(e for e in follower.events if e.state == "executing" and e.values["plan"]
-                  == cv.stamp_text(handover))
+    switch = next(
+        e
+        for e in follower.events
+        if e.state == "executing" and e.values["plan"] == cv.stamp_text(handover)
+    )
     assert switch.values["start_mismatch"] < 1e-3 and switch.values["joined_at_s"] == 0.0
     q_log = np.array([s[1] for s in log])
     peak_qdd = np.max(np.abs(np.vstack((first.qdd, second.plan.qdd))), axis=0)

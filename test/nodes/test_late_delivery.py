@@ -103,8 +103,10 @@ def robot_status(graph, state: str, plan: str, since: int = 0, timeout: float = 
 
 def published(graph, since: int) -> dict:
     status = graph.wait_status(
-        lambda s: sn.PLANNER_PLANNING.matches(s.name)
-        and ("published" in s.message or s.level == DiagnosticStatus.ERROR),
+        lambda s: (
+            sn.PLANNER_PLANNING.matches(s.name)
+            and ("published" in s.message or s.level == DiagnosticStatus.ERROR)
+        ),
         since,
         timeout=30,
     )
@@ -135,9 +137,11 @@ def _late_run(late_graph) -> None:
 
     # a second path while the first runs (robot time 0.5 s in): a handover plan, also late
     graph.wait_status(
-        lambda s: sn.ROBOT_EXECUTION.matches(s.name)
-        and first["plan"] in s.message
-        and float(cv.status_values(s).get("elapsed_s", 0.0)) >= 0.5,
+        lambda s: (
+            sn.ROBOT_EXECUTION.matches(s.name)
+            and first["plan"] in s.message
+            and float(cv.status_values(s).get("elapsed_s", 0.0)) >= 0.5
+        ),
         mark,
     )
     mark = graph.mark()

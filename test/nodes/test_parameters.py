@@ -74,8 +74,11 @@ def test_every_params_file_applies_in_any_namespace(config_dir):
     params_files = [
         p
         for p in sorted(config_dir.rglob("*.yaml"))
-        if any("ros__parameters" in v for v in (yaml.safe_load(p.read_text()) or {}).values()
-               if isinstance(v, dict))
+        if any(
+            "ros__parameters" in v
+            for v in (yaml.safe_load(p.read_text()) or {}).values()
+            if isinstance(v, dict)
+        )
     ]
     assert {p.name for p in params_files} >= {"planner.yaml", "fake_robot.yaml"}
     for path in params_files:

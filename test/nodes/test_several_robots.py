@@ -45,10 +45,13 @@ def robots(launch, config_dir):
     nodes = []
     for ns in NAMESPACES:
         remap = ["-r", f"__ns:={ns}"]
-        for module, params in (("planner_node", "planner.yaml"),
-                               ("fake_robot_node", "fake_robot.yaml")):
-            nodes.append((f"mobman_ros.nodes.{module}",
-                          [*remap, "--params-file", str(config_dir / params)]))
+        for module, params in (
+            ("planner_node", "planner.yaml"),
+            ("fake_robot_node", "fake_robot.yaml"),
+        ):
+            nodes.append(
+                (f"mobman_ros.nodes.{module}", [*remap, "--params-file", str(config_dir / params)])
+            )
     graph = launch(nodes)  # its probe is in the root namespace: it must hear no plan
     domain = graph.probe.context.get_domain_id()
     graph.probes = {}
@@ -93,8 +96,10 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         wait_own(
             graph,
             ns,
-            lambda s: sn.PLANNER_STATE.matches(s.name)
-            and cv.status_values(s).get("robot_state") == "fresh",
+            lambda s: (
+                sn.PLANNER_STATE.matches(s.name)
+                and cv.status_values(s).get("robot_state") == "fresh"
+            ),
             "heartbeat with a fresh robot state",
         )
         # the files applied under the namespace (a node-name key would leave the defaults)
@@ -122,8 +127,11 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         published = wait_own(
             graph,
             ns,
-            lambda s: sn.PLANNER_PLANNING.matches(s.name) and "published" in s.message
-            or s.level == DiagnosticStatus.ERROR,
+            lambda s: (
+                sn.PLANNER_PLANNING.matches(s.name)
+                and "published" in s.message
+                or s.level == DiagnosticStatus.ERROR
+            ),
             "planner outcome",
         )
         assert published.level == DiagnosticStatus.OK, published.message
@@ -139,9 +147,11 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
         wait_own(
             graph,
             ns,
-            lambda s, p=plans[ns]: sn.ROBOT_EXECUTION.matches(s.name)
-            and cv.status_values(s).get("state") == "done"
-            and p in s.message,
+            lambda s, p=plans[ns]: (
+                sn.ROBOT_EXECUTION.matches(s.name)
+                and cv.status_values(s).get("state") == "done"
+                and p in s.message
+            ),
             f"done plan {plans[ns]}",
         )
         probe = graph.probes[ns]

@@ -17,8 +17,13 @@ from mobman_ros.nodes import status_names as sn
 
 @pytest.mark.parametrize(
     ("namespace", "expected"),
-    [("", "/mobman_planner"), ("/", "/mobman_planner"), ("robot1", "/robot1/mobman_planner"),
-     ("/robot1/", "/robot1/mobman_planner"), ("/a/b", "/a/b/mobman_planner")],
+    [
+        ("", "/mobman_planner"),
+        ("/", "/mobman_planner"),
+        ("robot1", "/robot1/mobman_planner"),
+        ("/robot1/", "/robot1/mobman_planner"),
+        ("/a/b", "/a/b/mobman_planner"),
+    ],
 )
 def test_fully_qualified_name_is_rclpys(namespace: str, expected: str) -> None:
     assert sn.fully_qualified_name(namespace, sn.PLANNER_NODE) == expected
@@ -35,8 +40,12 @@ def test_a_status_matches_by_suffix_in_any_namespace_and_exactly_in_one() -> Non
     assert not status.matches(in_robot1, "/robot2") and not status.matches(in_robot1, "/")
     assert status.matches("/mobman_planner: planning", "/")
     # a different node or topic whose text merely ends alike does not match
-    for other in ("/robot1/my_mobman_planner: planning", "/robot1/mobman_planner: inputs",
-                  "/robot1/mobman_planner: planning2", "/robot1/mobman_fake_robot: execution"):
+    for other in (
+        "/robot1/my_mobman_planner: planning",
+        "/robot1/mobman_planner: inputs",
+        "/robot1/mobman_planner: planning2",
+        "/robot1/mobman_fake_robot: execution",
+    ):
         assert not status.matches(other), other
     assert sn.namespace_of(in_robot1) == "/robot1"
     assert sn.namespace_of("mobman_planner: planning") == ""
@@ -59,8 +68,9 @@ def test_the_module_imports_no_ros(repo_root: Path) -> None:
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
         " or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))\n"
     )
-    result = subprocess.run([sys.executable, "-c", probe], cwd=repo_root, capture_output=True,
-                            text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-c", probe], cwd=repo_root, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"
 
@@ -75,8 +85,12 @@ STATUS_LITERAL = re.compile(
 
 
 def test_the_literal_scanner_sees_every_spelling() -> None:
-    spelled = ['"mobman_planner: planning"', "'/robot1/mobman_fake_robot: execution'",
-               'f"{NODE}: inputs"', 'f"{ns}/{node}: state"']
+    spelled = [
+        '"mobman_planner: planning"',
+        "'/robot1/mobman_fake_robot: execution'",
+        'f"{NODE}: inputs"',
+        'f"{ns}/{node}: state"',
+    ]
     prose = ["``mobman_planner: state``, 1 Hz", '"the planner: planning is slow"']
     assert all(STATUS_LITERAL.search(text) for text in spelled)
     assert not any(STATUS_LITERAL.search(text) for text in prose)

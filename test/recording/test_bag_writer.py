@@ -49,11 +49,19 @@ with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecat
     from mcap_ros2.reader import read_ros2_messages
 
 QOS_FIELDS = {
-    "history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
-    "liveliness_lease_duration", "avoid_ros_namespace_conventions",
+    "history",
+    "depth",
+    "reliability",
+    "durability",
+    "deadline",
+    "lifespan",
+    "liveliness",
+    "liveliness_lease_duration",
+    "avoid_ros_namespace_conventions",
 }
-LATCHED = OfferedQos(history="keep_last", depth=1, reliability="reliable",
-                     durability="transient_local")
+LATCHED = OfferedQos(
+    history="keep_last", depth=1, reliability="reliable", durability="transient_local"
+)
 T0 = 1_700_000_000_000_000_000  # [ns since epoch]
 
 
@@ -78,20 +86,26 @@ def _path(i: int) -> PathMsg:
 
 def _joint_state(i: int) -> JointState:
     # every array filled: rosbags cannot decode some rclpy JointStates otherwise (notes §8)
-    return JointState(name=["shoulder", "elbow"], position=[0.1 * i, 0.2], velocity=[1.0, 2.0],
-                      effort=[3.0, 4.0])
+    return JointState(
+        name=["shoulder", "elbow"], position=[0.1 * i, 0.2], velocity=[1.0, 2.0], effort=[3.0, 4.0]
+    )
 
 
 def _positions_only_trajectory(i: int) -> JointTrajectory:
     # rosbags 0.11.9 refuses to decode this exact CDR (notes §8): count it, decode with mcap
-    point = JointTrajectoryPoint(positions=[float(i), 2.0, 3.0],
-                                 time_from_start=Duration(sec=i, nanosec=0))
+    point = JointTrajectoryPoint(
+        positions=[float(i), 2.0, 3.0], time_from_start=Duration(sec=i, nanosec=0)
+    )
     return JointTrajectory(joint_names=["a", "b", "c"], points=[point])
 
 
 def _diagnostics(i: int) -> DiagnosticArray:
-    status = DiagnosticStatus(level=DiagnosticStatus.OK, name="planner", message=f"gen {i}",
-                              values=[KeyValue(key="generation", value=str(i))])
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK,
+        name="planner",
+        message=f"gen {i}",
+        values=[KeyValue(key="generation", value=str(i))],
+    )
     return DiagnosticArray(status=[status])
 
 
@@ -99,10 +113,18 @@ def _diagnostics(i: int) -> DiagnosticArray:
 TOPICS = {
     "/ee_path": ("nav_msgs/msg/Path", [LATCHED], _path, 2),
     "/joint_states": ("sensor_msgs/msg/JointState", [OfferedQos()], _joint_state, 40),
-    "/arm_trajectory": ("trajectory_msgs/msg/JointTrajectory", [OfferedQos(depth=5)],
-                        _positions_only_trajectory, 3),
-    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray",
-                     [OfferedQos(), OfferedQos(reliability="best_effort")], _diagnostics, 7),
+    "/arm_trajectory": (
+        "trajectory_msgs/msg/JointTrajectory",
+        [OfferedQos(depth=5)],
+        _positions_only_trajectory,
+        3,
+    ),
+    "/diagnostics": (
+        "diagnostic_msgs/msg/DiagnosticArray",
+        [OfferedQos(), OfferedQos(reliability="best_effort")],
+        _diagnostics,
+        7,
+    ),
 }
 
 
@@ -134,9 +156,11 @@ def test_rosbags_reads_the_bag_directory_with_the_written_counts(sample_bag):
         listed = {c.topic: c.msgcount for c in reader.connections}
         counted = Counter(c.topic for c, _, _ in reader.messages())
         qos = {c.topic: c.ext.offered_qos_profiles for c in reader.connections}
-        decoded = [reader.deserialize(raw, c.msgtype)
-                   for c, _, raw in reader.messages()
-                   if c.topic in {"/ee_path", "/joint_states", "/diagnostics"}]
+        decoded = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages()
+            if c.topic in {"/ee_path", "/joint_states", "/diagnostics"}
+        ]
     assert types == {t: spec[0] for t, spec in TOPICS.items()}
     assert listed == dict(counted) == {t: len(v) for t, v in times.items()}
     assert qos["/ee_path"][0].durability.name == "TRANSIENT_LOCAL"
@@ -207,8 +231,9 @@ def test_metadata_yaml_is_rosbag2_version_9_with_the_counts(sample_bag):
     assert info["starting_time"]["nanoseconds_since_epoch"] == first
     assert info["duration"]["nanoseconds"] == last - first
     assert info["message_count"] == sum(len(v) for v in times.values())
-    counts = {t["topic_metadata"]["name"]: t["message_count"]
-              for t in info["topics_with_message_count"]}
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
+    }
     assert counts == {t: len(v) for t, v in times.items()}
     for entry in info["topics_with_message_count"]:
         meta = entry["topic_metadata"]
@@ -221,6 +246,7 @@ def test_metadata_yaml_is_rosbag2_version_9_with_the_counts(sample_bag):
 
 # -- message definitions -----------------------------------------------------------------------
 
+
 def test_path_definition_is_rosbag2_full_text_in_rosbag2_order():
     definition = message_definition("nav_msgs/msg/Path")
     text = definition.text
@@ -229,9 +255,14 @@ def test_path_definition_is_rosbag2_full_text_in_rosbag2_order():
     headers = [line for line in text.splitlines() if line.startswith("MSG: ")]
     # Hand-derived: Path uses {geometry_msgs/PoseStamped, std_msgs/Header} (sorted); depth
     # first: PoseStamped -> {Pose -> {Point, Quaternion}, Header -> {Time}}; Header once.
-    assert headers == ["MSG: geometry_msgs/PoseStamped", "MSG: geometry_msgs/Pose",
-                       "MSG: geometry_msgs/Point", "MSG: geometry_msgs/Quaternion",
-                       "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
+    assert headers == [
+        "MSG: geometry_msgs/PoseStamped",
+        "MSG: geometry_msgs/Pose",
+        "MSG: geometry_msgs/Point",
+        "MSG: geometry_msgs/Quaternion",
+        "MSG: std_msgs/Header",
+        "MSG: builtin_interfaces/Time",
+    ]
     for header in headers:
         dep = header.removeprefix("MSG: ").replace("/", "/msg/")
         block = "\n" + DELIMITER + header + "\n" + _msg_file(dep).read_text()
@@ -243,9 +274,12 @@ def test_trajectory_definition_lists_every_nested_type_once():
     text = message_definition("trajectory_msgs/JointTrajectory").text
     headers = [line for line in text.splitlines() if line.startswith("MSG: ")]
     assert sorted(headers) == sorted(set(headers))
-    assert set(headers) == {"MSG: std_msgs/Header", "MSG: builtin_interfaces/Time",
-                            "MSG: trajectory_msgs/JointTrajectoryPoint",
-                            "MSG: builtin_interfaces/Duration"}
+    assert set(headers) == {
+        "MSG: std_msgs/Header",
+        "MSG: builtin_interfaces/Time",
+        "MSG: trajectory_msgs/JointTrajectoryPoint",
+        "MSG: builtin_interfaces/Duration",
+    }
 
 
 def test_bad_type_names_are_refused_and_missing_types_reported():
@@ -261,12 +295,12 @@ def test_a_type_without_installed_definition_is_still_recorded(tmp_path):
         writer.write("/mystery", b"\x00\x01\x00\x00abcd", T0)
     with open(tmp_path / "bag" / "bag_0.mcap", "rb") as stream:
         ((schema, channel, message),) = list(make_reader(stream).iter_messages())
-    assert (schema.name, schema.encoding, schema.data) == ("no_such_msgs/msg/Thing",
-                                                           "unknown", b"")
+    assert (schema.name, schema.encoding, schema.data) == ("no_such_msgs/msg/Thing", "unknown", b"")
     assert message.data == b"\x00\x01\x00\x00abcd"
 
 
 # -- QoS, names, misuse ------------------------------------------------------------------------
+
 
 def test_offered_qos_round_trips_and_uses_rmw_infinite_durations():
     qos = OfferedQos(history="unknown", depth=0, deadline_ns=0, lifespan_ns=1_500_000_000)
@@ -286,7 +320,11 @@ def test_new_bag_directory_never_reuses_a_name(tmp_path):
     named = new_bag_directory(tmp_path / "runs", "demo")
     named_again = new_bag_directory(tmp_path / "runs", "demo")
     assert [p.name for p in (first, second, named, named_again)] == [
-        "20240305_070809", "20240305_070809_1", "demo", "demo_1"]
+        "20240305_070809",
+        "20240305_070809_1",
+        "demo",
+        "demo_1",
+    ]
     assert all(p.is_dir() for p in (first, second, named, named_again))
     with pytest.raises(ValueError, match="plain directory name"):
         new_bag_directory(tmp_path, "a/b")
@@ -311,6 +349,7 @@ def test_writer_refuses_misuse(tmp_path):
 
 
 # -- crash safety ------------------------------------------------------------------------------
+
 
 def _write_js(writer: BagWriter, start: int, count: int) -> None:
     for i in range(start, start + count):
@@ -337,11 +376,14 @@ def test_a_killed_writer_leaves_everything_before_the_last_flush_readable(tmp_pa
     recovered = [(c.topic, m.log_time) for _, c, m in iter_recovered_messages(killed_mcap)]
     assert Counter(t for t, _ in recovered) == {"/joint_states": 50, "/ee_path": 1}
     assert sorted(t for topic, t in recovered if topic == "/joint_states") == [
-        T0 + i for i in range(50)]
+        T0 + i for i in range(50)
+    ]
     # metadata.yaml was refreshed at the last flush: it describes exactly the file's content
     info = yaml.safe_load((tmp_path / "killed" / "metadata.yaml").read_text())
-    counts = {t["topic_metadata"]["name"]: t["message_count"]
-              for t in info["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    counts = {
+        t["topic_metadata"]["name"]: t["message_count"]
+        for t in info["rosbag2_bagfile_information"]["topics_with_message_count"]
+    }
     assert counts == {"/joint_states": 50, "/ee_path": 1}
 
     # Cut anywhere inside the second flush's records: the first flush's messages survive,
@@ -371,14 +413,18 @@ def test_recover_bag_turns_a_killed_bag_into_a_finished_one(tmp_path):
     with AnyReader([fixed]) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
         qos = {c.topic: c.ext.offered_qos_profiles[0].durability.name for c in reader.connections}
-        (path_msg,) = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
-                       if c.topic == "/ee_path"]
+        (path_msg,) = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages()
+            if c.topic == "/ee_path"
+        ]
     assert counts == {"/ee_path": 1, "/joint_states": 12}
     assert qos["/ee_path"] == "TRANSIENT_LOCAL"
     assert path_msg.poses[0].pose.position.x == 4.0
     with open(fixed / "killed_recovered_0.mcap", "rb") as stream:
-        schemas = {s.name: s.data.decode() for s in make_reader(stream).get_summary()
-                   .schemas.values()}
+        schemas = {
+            s.name: s.data.decode() for s in make_reader(stream).get_summary().schemas.values()
+        }
     assert schemas["nav_msgs/msg/Path"] == message_definition("nav_msgs/msg/Path").text
 
 
@@ -393,8 +439,10 @@ def test_spooled_writer_flushes_on_its_own_and_finishes_on_close(tmp_path):
             for i in range(n):
                 bag.write(topic, data, T0 + i)
 
-        producers = [threading.Thread(target=produce, args=a)
-                     for a in (("/joint_states", js, 500), ("/diagnostics", diag, 300))]
+        producers = [
+            threading.Thread(target=produce, args=a)
+            for a in (("/joint_states", js, 500), ("/diagnostics", diag, 300))
+        ]
         for p in producers:
             p.start()
         for p in producers:
@@ -403,8 +451,9 @@ def test_spooled_writer_flushes_on_its_own_and_finishes_on_close(tmp_path):
         # complete chunks catch up with everything queued).
         mcap_file = tmp_path / "bag" / "bag_0.mcap"
         deadline = time.monotonic() + 20.0
-        while (sum(1 for _ in iter_recovered_messages(mcap_file)) < 800
-               and time.monotonic() < deadline):
+        while (
+            sum(1 for _ in iter_recovered_messages(mcap_file)) < 800 and time.monotonic() < deadline
+        ):
             time.sleep(0.05)
         assert sum(1 for _ in iter_recovered_messages(mcap_file)) == 800
         assert bag.flush_count >= 1 and not bag.writer.finished
@@ -413,7 +462,9 @@ def test_spooled_writer_flushes_on_its_own_and_finishes_on_close(tmp_path):
     assert bag.writer.finished and bag.error is None
     with AnyReader([tmp_path / "bag"]) as reader:
         assert {c.topic: c.msgcount for c in reader.connections} == {
-            "/joint_states": 500, "/diagnostics": 300}
+            "/joint_states": 500,
+            "/diagnostics": 300,
+        }
 
 
 def test_spooled_writer_rejects_a_non_positive_period(tmp_path):

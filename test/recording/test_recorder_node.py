@@ -56,8 +56,9 @@ with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecat
 
 
 TIMEOUT_S = 30.0  # discovery alone can take seconds on a loaded machine
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 STREAM = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -75,22 +76,41 @@ def publisher_node(ros_env: dict[str, str]) -> Iterator[Node]:
 class Recorder:
     """A recorder process writing one bag under ``out_dir``."""
 
-    def __init__(self, env: dict[str, str], out_dir: Path, log_dir: Path,
-                 params: tuple[str, ...] = (), ignore_sigint: bool = False) -> None:
+    def __init__(
+        self,
+        env: dict[str, str],
+        out_dir: Path,
+        log_dir: Path,
+        params: tuple[str, ...] = (),
+        ignore_sigint: bool = False,
+    ) -> None:
         self.out_dir = out_dir
         self.log_path = log_dir / "recorder.log"
-        args = [sys.executable, "-m", "mobman_ros.nodes.recorder_node", "--ros-args",
-                "-p", f"output_dir:={out_dir}"]
+        args = [
+            sys.executable,
+            "-m",
+            "mobman_ros.nodes.recorder_node",
+            "--ros-args",
+            "-p",
+            f"output_dir:={out_dir}",
+        ]
         for param in params:
             args += ["-p", param]
         preexec: Callable[[], object] | None = None
         if ignore_sigint:  # as `recorder &` in a non-interactive shell starts it
+
             def preexec() -> object:
                 return signal.signal(signal.SIGINT, signal.SIG_IGN)
+
         self._log = open(self.log_path, "wb")  # noqa: SIM115 (closed in stop)
         self.process = subprocess.Popen(
-            args, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-            cwd=Path(__file__).resolve().parents[2], preexec_fn=preexec)
+            args,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            cwd=Path(__file__).resolve().parents[2],
+            preexec_fn=preexec,
+        )
 
     def log(self) -> str:
         return self.log_path.read_text(errors="replace")
@@ -134,8 +154,7 @@ class Recorder:
 
 
 @pytest.fixture
-def start_recorder(ros_env: dict[str, str], tmp_path: Path
-                   ) -> Iterator[Callable[..., Recorder]]:
+def start_recorder(ros_env: dict[str, str], tmp_path: Path) -> Iterator[Callable[..., Recorder]]:
     started: list[Recorder] = []
 
     def start(*params: str, ignore_sigint: bool = False) -> Recorder:
@@ -150,8 +169,10 @@ def start_recorder(ros_env: dict[str, str], tmp_path: Path
 
 def _metadata_counts(bag_dir: Path) -> dict[str, int]:
     info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())
-    return {t["topic_metadata"]["name"]: t["message_count"]
-            for t in info["rosbag2_bagfile_information"]["topics_with_message_count"]}
+    return {
+        t["topic_metadata"]["name"]: t["message_count"]
+        for t in info["rosbag2_bagfile_information"]["topics_with_message_count"]
+    }
 
 
 def _wait_for_subscriber(*publishers) -> None:
@@ -162,8 +183,12 @@ def _wait_for_subscriber(*publishers) -> None:
 
 
 def _joint_state(i: int, stamp_ns: int = 0) -> JointState:
-    msg = JointState(name=["shoulder", "elbow", "wrist"], position=[float(i), 0.0, 0.0],
-                     velocity=[0.0] * 3, effort=[0.0] * 3)
+    msg = JointState(
+        name=["shoulder", "elbow", "wrist"],
+        position=[float(i), 0.0, 0.0],
+        velocity=[0.0] * 3,
+        effort=[0.0] * 3,
+    )
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
     return msg
 
@@ -176,7 +201,8 @@ def _ee_path() -> PathMsg:
 
 @pytest.mark.integration
 def test_sigint_finishes_a_bag_with_every_message_and_the_latched_path(
-        publisher_node, start_recorder):
+    publisher_node, start_recorder
+):
     node = publisher_node
     ee_path = node.create_publisher(PathMsg, "/ee_path", LATCHED)
     ee_path.publish(_ee_path())  # before the recorder exists: must arrive as latched
@@ -200,22 +226,33 @@ def test_sigint_finishes_a_bag_with_every_message_and_the_latched_path(
     with AnyReader([bag]) as reader:
         assert Counter(c.topic for c, _, _ in reader.messages()) == expected
         types = {c.topic: c.msgtype for c in reader.connections}
-        durability = {c.topic: c.ext.offered_qos_profiles[0].durability.name
-                      for c in reader.connections}
-    assert types == {"/ee_path": "nav_msgs/msg/Path",
-                     "/joint_states": "sensor_msgs/msg/JointState",
-                     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray"}
-    assert durability == {"/ee_path": "TRANSIENT_LOCAL", "/joint_states": "VOLATILE",
-                          "/diagnostics": "VOLATILE"}
+        durability = {
+            c.topic: c.ext.offered_qos_profiles[0].durability.name for c in reader.connections
+        }
+    assert types == {
+        "/ee_path": "nav_msgs/msg/Path",
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+    }
+    assert durability == {
+        "/ee_path": "TRANSIENT_LOCAL",
+        "/joint_states": "VOLATILE",
+        "/diagnostics": "VOLATILE",
+    }
     (mcap_file,) = bag.glob("*.mcap")
-    positions = [m.ros_msg.position[0] for m in read_ros2_messages(str(mcap_file))
-                 if m.channel.topic == "/joint_states"]
+    positions = [
+        m.ros_msg.position[0]
+        for m in read_ros2_messages(str(mcap_file))
+        if m.channel.topic == "/joint_states"
+    ]
     assert positions == [float(i) for i in range(30)]
     with open(mcap_file, "rb") as stream:
         summary = make_reader(stream).get_summary()  # only a finished file has one
     assert summary is not None and summary.statistics.message_count == 41
-    qos = {c.topic: yaml.safe_load(c.metadata["offered_qos_profiles"])[0]
-           for c in summary.channels.values()}
+    qos = {
+        c.topic: yaml.safe_load(c.metadata["offered_qos_profiles"])[0]
+        for c in summary.channels.values()
+    }
     assert qos["/ee_path"]["durability"] == "transient_local"
     assert qos["/ee_path"]["reliability"] == "reliable"
 
@@ -223,8 +260,9 @@ def test_sigint_finishes_a_bag_with_every_message_and_the_latched_path(
 @pytest.mark.integration
 def test_sigterm_finishes_the_bag_when_sigint_is_ignored(publisher_node, start_recorder):
     joint_states = publisher_node.create_publisher(JointState, "/joint_states", STREAM)
-    recorder = start_recorder("topics:=[/joint_states, /odom]", "max_loss_s:=0.4",
-                              ignore_sigint=True)
+    recorder = start_recorder(
+        "topics:=[/joint_states, /odom]", "max_loss_s:=0.4", ignore_sigint=True
+    )
     _wait_for_subscriber(joint_states)
     for i in range(12):
         joint_states.publish(_joint_state(i))
@@ -273,14 +311,19 @@ def test_sigkill_loses_at_most_max_loss_s_of_messages(publisher_node, start_reco
     recovered: dict[str, list] = {"/ee_path": [], "/joint_states": []}
     for _, channel, message in iter_recovered_messages(mcap_file):
         recovered[channel.topic].append(message.data)
-    stamps = {(s.sec * 1_000_000_000 + s.nanosec)
-              for s in (deserialize_message(d, JointState).header.stamp
-                        for d in recovered["/joint_states"])}
+    stamps = {
+        (s.sec * 1_000_000_000 + s.nanosec)
+        for s in (
+            deserialize_message(d, JointState).header.stamp for d in recovered["/joint_states"]
+        )
+    }
     old_enough = [t for t in sent_ns if t < killed_ns - max_loss_s * 1e9]
     assert len(old_enough) > 50
     missing = [t for t in old_enough if t not in stamps]
-    assert not missing, (f"{len(missing)} of {len(old_enough)} messages sent more than "
-                         f"{max_loss_s} s before SIGKILL are not in the bag\n{recorder.log()}")
+    assert not missing, (
+        f"{len(missing)} of {len(old_enough)} messages sent more than "
+        f"{max_loss_s} s before SIGKILL are not in the bag\n{recorder.log()}"
+    )
     assert len(recovered["/ee_path"]) == 1
     # The directory is still a bag: metadata.yaml (refreshed after each flush, so never
     # ahead of the file) lists the topics, and recover_bag makes a finished bag of it.
@@ -288,27 +331,49 @@ def test_sigkill_loses_at_most_max_loss_s_of_messages(publisher_node, start_reco
     fixed = recover_bag(bag)
     with AnyReader([fixed]) as reader:
         assert {c.topic: c.msgcount for c in reader.connections} == {
-            t: len(v) for t, v in recovered.items()}
+            t: len(v) for t, v in recovered.items()
+        }
 
 
 # -- QoS choice, without a graph ---------------------------------------------------------------
 
-VOLATILE_RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.VOLATILE)
-BEST_EFFORT = QoSProfile(depth=500, reliability=ReliabilityPolicy.BEST_EFFORT,
-                         durability=DurabilityPolicy.VOLATILE)
+VOLATILE_RELIABLE = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
+BEST_EFFORT = QoSProfile(
+    depth=500, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
+)
 
 
-@pytest.mark.parametrize("offers, reliability, durability, depth", [
-    ([LATCHED], ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL,
-     MIN_SUBSCRIPTION_DEPTH),
-    ([LATCHED, LATCHED], ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL,
-     MIN_SUBSCRIPTION_DEPTH),
-    ([LATCHED, VOLATILE_RELIABLE], ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE,
-     MIN_SUBSCRIPTION_DEPTH),
-    ([VOLATILE_RELIABLE, BEST_EFFORT], ReliabilityPolicy.BEST_EFFORT,
-     DurabilityPolicy.VOLATILE, 500),
-])
+@pytest.mark.parametrize(
+    "offers, reliability, durability, depth",
+    [
+        (
+            [LATCHED],
+            ReliabilityPolicy.RELIABLE,
+            DurabilityPolicy.TRANSIENT_LOCAL,
+            MIN_SUBSCRIPTION_DEPTH,
+        ),
+        (
+            [LATCHED, LATCHED],
+            ReliabilityPolicy.RELIABLE,
+            DurabilityPolicy.TRANSIENT_LOCAL,
+            MIN_SUBSCRIPTION_DEPTH,
+        ),
+        (
+            [LATCHED, VOLATILE_RELIABLE],
+            ReliabilityPolicy.RELIABLE,
+            DurabilityPolicy.VOLATILE,
+            MIN_SUBSCRIPTION_DEPTH,
+        ),
+        (
+            [VOLATILE_RELIABLE, BEST_EFFORT],
+            ReliabilityPolicy.BEST_EFFORT,
+            DurabilityPolicy.VOLATILE,
+            500,
+        ),
+    ],
+)
 def test_subscription_qos_matches_every_publisher(offers, reliability, durability, depth):
     qos = subscription_qos(offers)
     assert (qos.reliability, qos.durability, qos.depth) == (reliability, durability, depth)
@@ -316,21 +381,30 @@ def test_subscription_qos_matches_every_publisher(offers, reliability, durabilit
 
 
 def test_offered_qos_uses_rosbag2_names_and_nanoseconds():
-    profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                         deadline=Duration(seconds=2, nanoseconds=5),
-                         lifespan=Duration(nanoseconds=DURATION_INFINITE_NS),
-                         liveliness=LivelinessPolicy.AUTOMATIC)
+    profile = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        deadline=Duration(seconds=2, nanoseconds=5),
+        lifespan=Duration(nanoseconds=DURATION_INFINITE_NS),
+        liveliness=LivelinessPolicy.AUTOMATIC,
+    )
     assert offered_qos_from_profile(profile) == OfferedQos(
-        history="keep_last", depth=1, reliability="reliable", durability="transient_local",
-        deadline_ns=2_000_000_005, lifespan_ns=DURATION_INFINITE_NS, liveliness="automatic",
-        liveliness_lease_duration_ns=0, avoid_ros_namespace_conventions=False)
+        history="keep_last",
+        depth=1,
+        reliability="reliable",
+        durability="transient_local",
+        deadline_ns=2_000_000_005,
+        lifespan_ns=DURATION_INFINITE_NS,
+        liveliness="automatic",
+        liveliness_lease_duration_ns=0,
+        avoid_ros_namespace_conventions=False,
+    )
 
 
 @pytest.mark.integration
-def test_a_later_volatile_publisher_makes_the_recorder_resubscribe(
-        publisher_node, start_recorder):
+def test_a_later_volatile_publisher_makes_the_recorder_resubscribe(publisher_node, start_recorder):
     node = publisher_node
     latched = node.create_publisher(MarkerArray, "/markers", LATCHED)
     latched.publish(MarkerArray(markers=[Marker(ns="planner")]))

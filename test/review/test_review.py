@@ -84,14 +84,14 @@ class Run:
 def run(config_dir: Path) -> Run:
     scenario = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml")
     scenario = scenario.with_changes(
-        ga=dataclasses.replace(scenario.ga, generations=4, population_size=12, seed=1))
+        ga=dataclasses.replace(scenario.ga, generations=4, population_size=12, seed=1)
+    )
     a = plan_scenario(scenario)
     q, qd, _ = state_at(a.plan, HANDOVER_S)
     path_b = np.array([forward_kinematics(ROBOT, q), [-1.8, 2.2, 1.8]])
     b = plan_scenario(scenario_from_state(scenario, q, path_b, qd=qd, duration=3.0))
     assert a.plan is not None and b.plan is not None, (a.message, b.message)
-    return Run(a.plan, b.plan, a.wall_time_s, b.wall_time_s, a.plan.history, b.plan.history,
-               path_b)
+    return Run(a.plan, b.plan, a.wall_time_s, b.wall_time_s, a.plan.history, b.plan.history, path_b)
 
 
 # -- writing a bag ------------------------------------------------------------------------------
@@ -118,8 +118,9 @@ class BagBuilder:
         return self.writer.path
 
 
-def status_array(stamp: int, name: str, node: str, level: str, message: str,
-                 values: dict[str, Any]) -> Any:
+def status_array(
+    stamp: int, name: str, node: str, level: str, message: str, values: dict[str, Any]
+) -> Any:
     return cv.diagnostic_array(stamp, [cv.diagnostic_status(name, level, message, values, node)])
 
 
@@ -133,39 +134,73 @@ def add_plan(bag: BagBuilder, plan: Plan, stamp: int, log_ns: int) -> None:
     bag.add(log_ns + 3, "/markers", MarkerArray(markers=markers))
 
 
-def add_planner_statuses(bag: BagBuilder, request: int, source: str, history: list[dict],
-                         start_ns: int, every: int, outcome: dict[str, Any]) -> None:
+def add_planner_statuses(
+    bag: BagBuilder,
+    request: int,
+    source: str,
+    history: list[dict],
+    start_ns: int,
+    every: int,
+    outcome: dict[str, Any],
+) -> None:
     """Progress statuses (every ``every``-th generation, as the 10 Hz throttle would) with
     planner_node's keys, then the outcome."""
     for k, record in enumerate(history):
         if k % every:
             continue
         t = start_ns + (k + 1) * 10_000_000
-        bag.add(t, "/diagnostics", status_array(
-            t, PLANNER_STATUS, PLANNER_NODE, "OK", f"request {request}: generation {k}",
-            {"request": request, "generation": record["generation"],
-             "best_cost": record["best_cost"], "mean_cost": record["mean_cost"],
-             "best_so_far": record["best_so_far"], "total_torque": 1.0,
-             "manipulability_sum": 1.0, "valid": 12, "evaluations": record["evaluations"],
-             "elapsed_s": (k + 1) * 0.01}))
+        bag.add(
+            t,
+            "/diagnostics",
+            status_array(
+                t,
+                PLANNER_STATUS,
+                PLANNER_NODE,
+                "OK",
+                f"request {request}: generation {k}",
+                {
+                    "request": request,
+                    "generation": record["generation"],
+                    "best_cost": record["best_cost"],
+                    "mean_cost": record["mean_cost"],
+                    "best_so_far": record["best_so_far"],
+                    "total_torque": 1.0,
+                    "manipulability_sum": 1.0,
+                    "valid": 12,
+                    "evaluations": record["evaluations"],
+                    "elapsed_s": (k + 1) * 0.01,
+                },
+            ),
+        )
     t = start_ns + (len(history) + 1) * 10_000_000
     level = "ERROR" if "reason" in outcome else "OK"
-    message = f"request {request} failed: {outcome['reason']}" if level == "ERROR" \
+    message = (
+        f"request {request} failed: {outcome['reason']}"
+        if level == "ERROR"
         else f"request {request}: plan {outcome['plan']} published (robot state)"
+    )
     values = {"request": request, "source": source}
     values.update({k: v for k, v in outcome.items() if k != "reason"})
-    bag.add(t, "/diagnostics", status_array(t, PLANNER_STATUS, PLANNER_NODE, level, message,
-                                            values))
+    bag.add(
+        t, "/diagnostics", status_array(t, PLANNER_STATUS, PLANNER_NODE, level, message, values)
+    )
 
 
 def outcome_values(plan: Plan, stamp: int, wall: float, **extra: Any) -> dict[str, Any]:
-    return {"plan": cv.stamp_text(stamp), "start": "robot state", "starts_in_s": 0.4,
-            "duration_s": plan.duration,
-            "total_torque": float(plan.metrics["total_torque"]),
-            "manipulability_sum": float(plan.metrics["manipulability_sum"]),
-            "cost": float(plan.metrics["cost"]), "generations": len(plan.history),
-            "evaluations": plan.history[-1]["evaluations"], "wall_time_s": wall,
-            "obstacles": 1, **extra}
+    return {
+        "plan": cv.stamp_text(stamp),
+        "start": "robot state",
+        "starts_in_s": 0.4,
+        "duration_s": plan.duration,
+        "total_torque": float(plan.metrics["total_torque"]),
+        "manipulability_sum": float(plan.metrics["manipulability_sum"]),
+        "cost": float(plan.metrics["cost"]),
+        "generations": len(plan.history),
+        "evaluations": plan.history[-1]["evaluations"],
+        "wall_time_s": wall,
+        "obstacles": 1,
+        **extra,
+    }
 
 
 def active_state(run: Run, t_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -190,25 +225,39 @@ def state_times() -> np.ndarray:
     return np.arange(T0 + PHASE_NS, END_NS, RATE_NS, dtype=np.int64)
 
 
-def build_run_bag(run: Run, bag_dir: Path, skip: tuple[str, ...] = (),
-                  chunk_size: int = 1 << 20) -> Path:
+def build_run_bag(
+    run: Run, bag_dir: Path, skip: tuple[str, ...] = (), chunk_size: int = 1 << 20
+) -> Path:
     bag = BagBuilder(bag_dir, skip, chunk_size)
     bag.add(T0, "/obstacles", cv.polygon_msg(OBSTACLE, 1, "map", T0))
     path_a = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
     bag.add(T0 + 1, "/ee_path", cv.path_msg(path_a, "map", T0))
-    add_planner_statuses(bag, 1, "ee_path", run.history_a, T0 + 10_000_000, 1,
-                         outcome_values(run.plan_a, STAMP_A, run.wall_a, via_points=20))
+    add_planner_statuses(
+        bag,
+        1,
+        "ee_path",
+        run.history_a,
+        T0 + 10_000_000,
+        1,
+        outcome_values(run.plan_a, STAMP_A, run.wall_a, via_points=20),
+    )
     add_plan(bag, run.plan_a, STAMP_A, T0 + NS // 2)
     bag.add(STAMP_A + NS, "/ee_path", cv.path_msg(run.path_b, "map", STAMP_A + NS))
     history_b = {
         "history_best_cost": str([r["best_cost"] for r in run.history_b]),
         "history_mean_cost": str([r["mean_cost"] for r in run.history_b]),
     }
-    add_planner_statuses(bag, 2, "ee_path", run.history_b, STAMP_A + NS + 1, 2,
-                         outcome_values(run.plan_b, STAMP_B, run.wall_b, **history_b))
+    add_planner_statuses(
+        bag,
+        2,
+        "ee_path",
+        run.history_b,
+        STAMP_A + NS + 1,
+        2,
+        outcome_values(run.plan_b, STAMP_B, run.wall_b, **history_b),
+    )
     add_plan(bag, run.plan_b, STAMP_B, STAMP_B - NS // 5)
-    add_planner_statuses(bag, 3, "replan", [], STAMP_B + 2 * NS, 1,
-                         {"reason": "no feasible plan"})
+    add_planner_statuses(bag, 3, "replan", [], STAMP_B + 2 * NS, 1, {"reason": "no feasible plan"})
     for tick, t in enumerate(state_times()):
         t = int(t)
         q, qd, tau, _ = active_state(run, t)
@@ -217,9 +266,17 @@ def build_run_bag(run: Run, bag_dir: Path, skip: tuple[str, ...] = (),
         odom = cv.odometry_msg(t, "map", "base_link", q[:3], [qd[0] * c + qd[1] * s, qd[2]])
         odom.twist.twist.linear.y = lateral
         bag.add(t, "/odom", odom)
-        bag.add(t, "/joint_states", cv.joint_state_msg(
-            t, ARM_JOINT_NAMES + WHEEL_JOINT_NAMES, np.concatenate((q[3:], [0.0, 0.0])),
-            np.concatenate((qd[3:], [0.0, 0.0])), np.concatenate((tau[2:5], tau[0:2]))))
+        bag.add(
+            t,
+            "/joint_states",
+            cv.joint_state_msg(
+                t,
+                ARM_JOINT_NAMES + WHEEL_JOINT_NAMES,
+                np.concatenate((q[3:], [0.0, 0.0])),
+                np.concatenate((qd[3:], [0.0, 0.0])),
+                np.concatenate((tau[2:5], tau[0:2])),
+            ),
+        )
         ee = cv.ee_pose_msg(ROBOT, q, t, "map")
         ee.pose.position.z += ee_offset(t, tick)
         bag.add(t, "/ee_pose", ee)
@@ -228,13 +285,21 @@ def build_run_bag(run: Run, bag_dir: Path, skip: tuple[str, ...] = (),
     a, b = cv.stamp_text(STAMP_A), cv.stamp_text(STAMP_B)
     for t, level, state, message, values in (
         (STAMP_A + 5_000_000, "OK", "executing", f"executing plan {a}", {"plan": a}),
-        (STAMP_B + 5_000_000, "WARN", "preempted", f"preempted plan {a} by plan {b}",
-         {"plan": a, "by": b, **DIAG_A}),
+        (
+            STAMP_B + 5_000_000,
+            "WARN",
+            "preempted",
+            f"preempted plan {a} by plan {b}",
+            {"plan": a, "by": b, **DIAG_A},
+        ),
         (STAMP_B + 5_000_001, "OK", "executing", f"executing plan {b}", {"plan": b}),
         (STAMP_B + 3 * NS + 15_000_000, "OK", "done", f"done plan {b}", {"plan": b, **DIAG_B}),
     ):
-        bag.add(t, "/diagnostics", status_array(t, ROBOT_STATUS, ROBOT_NODE, level, message,
-                                                {"state": state, **values}))
+        bag.add(
+            t,
+            "/diagnostics",
+            status_array(t, ROBOT_STATUS, ROBOT_NODE, level, message, {"state": state, **values}),
+        )
     return bag.finish()
 
 
@@ -309,8 +374,10 @@ def test_printed_plan_figures_equal_the_values_computed_from_the_plans(
     assert "missing topic" not in out
     plans = table(out, "plans")
     assert [r["request"] for r in plans] == ["1", "2", "3"]
-    for request, plan, stamp, wall in (("1", run.plan_a, STAMP_A, run.wall_a),
-                                       ("2", run.plan_b, STAMP_B, run.wall_b)):
+    for request, plan, stamp, wall in (
+        ("1", run.plan_a, STAMP_A, run.wall_a),
+        ("2", run.plan_b, STAMP_B, run.wall_b),
+    ):
         row = by(plans, "request", request)
         assert row["plan"] == cv.stamp_text(stamp) and row["outcome"] == "published"
         assert row["source"] == "ee_path"
@@ -319,8 +386,11 @@ def test_printed_plan_figures_equal_the_values_computed_from_the_plans(
         assert float(row["planning_s"]) == pytest.approx(wall, abs=5e-4)
         assert int(row["generations"]) == len(plan.history)
         assert int(row["evaluations"]) == plan.history[-1]["evaluations"]
-        for column, key in (("torque", "total_torque"), ("manip", "manipulability_sum"),
-                            ("cost", "cost")):
+        for column, key in (
+            ("torque", "total_torque"),
+            ("manip", "manipulability_sum"),
+            ("cost", "cost"),
+        ):
             assert close(row[column], plan.metrics[key])  # as the planner reported it
         # From the recorded samples: eq 21's torque integral and eq 20's w over time.
         torque = np.trapezoid(np.einsum("sk,sk->s", plan.tau, plan.tau), plan.t)
@@ -328,10 +398,11 @@ def test_printed_plan_figures_equal_the_values_computed_from_the_plans(
         w_mean = np.trapezoid(plan.manipulability, plan.t) / plan.duration
         assert close(row["w_mean"], w_mean)
         # The samples' figures are the via-point figures up to sampling.
-        assert float(row["torque_samples"]) == pytest.approx(plan.metrics["total_torque"],
-                                                             rel=0.02)
-    via = [manipulability(ROBOT, state_at(run.plan_a, t)[0])
-           for t in np.linspace(0.0, run.plan_a.duration, 20)]
+        assert float(row["torque_samples"]) == pytest.approx(plan.metrics["total_torque"], rel=0.02)
+    via = [
+        manipulability(ROBOT, state_at(run.plan_a, t)[0])
+        for t in np.linspace(0.0, run.plan_a.duration, 20)
+    ]
     row_a = by(plans, "request", "1")
     assert close(row_a["manip_samples"], float(np.sum(via)))
     assert close(row_a["manip_samples"], run.plan_a.metrics["manipulability_sum"], rel=1e-3)
@@ -354,9 +425,10 @@ def test_printed_tracking_error_and_slip_equal_what_was_injected(
     assert row_b["preempted"] == "no" and row_b["end"] == "done"
     assert close(row_a["duration_s"], HANDOVER_S, rel=1e-9)
     assert close(row_b["duration_s"], run.plan_b.duration, rel=1e-9)
-    for row, start, end, done in ((row_a, STAMP_A, STAMP_B, False),
-                                  (row_b, STAMP_B, STAMP_B + int(run.plan_b.duration * NS),
-                                   True)):
+    for row, start, end, done in (
+        (row_a, STAMP_A, STAMP_B, False),
+        (row_b, STAMP_B, STAMP_B + int(run.plan_b.duration * NS), True),
+    ):
         offsets = window_offsets(start, end, done)
         assert int(row["samples"]) == offsets.size
         assert close(row["ee_max_mm"], 1000 * offsets.max(), rel=1e-6)
@@ -417,8 +489,9 @@ def test_a_bag_missing_topics_still_reviews_and_names_each_missing_topic(
     assert float(runs[0]["ee_max_mm"]) == pytest.approx(12.0)
     assert runs[0]["slip_m_s"] == "-" and runs[0]["diag_ee_max_mm"] == "-"
     drawn = sorted(p.name for p in (bag / "review").glob("*.png"))
-    assert drawn == sorted([figures.SCENE_FILE, figures.JOINTS_FILE, figures.TORQUES_FILE,
-                            figures.MANIPULABILITY_FILE])
+    assert drawn == sorted(
+        [figures.SCENE_FILE, figures.JOINTS_FILE, figures.TORQUES_FILE, figures.MANIPULABILITY_FILE]
+    )
     skipped = [line for line in out.splitlines() if line.startswith("skipped:")]
     assert any("convergence" in line and "/diagnostics is missing" in line for line in skipped)
     assert any("joints.png" in line and "/odom" in line for line in skipped)
@@ -427,33 +500,46 @@ def test_a_bag_missing_topics_still_reviews_and_names_each_missing_topic(
 def test_without_trajectories_the_diagnostics_and_odometry_still_fill_the_tables(
     run: Run, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    skip = ("/arm_trajectory", "/wheel_trajectory", "/base_trajectory", "/planned_path",
-            "/ee_pose")
+    skip = ("/arm_trajectory", "/wheel_trajectory", "/base_trajectory", "/planned_path", "/ee_pose")
     bag = build_run_bag(run, tmp_path / "no_plans", skip=skip)
     status, out, _ = review([str(bag)], capsys)
     assert status == 0
-    missing = [line.split()[2].rstrip(":") for line in out.splitlines()
-               if line.startswith("missing topic")]
-    assert missing == ["/ee_pose", "/arm_trajectory", "/wheel_trajectory", "/base_trajectory",
-                       "/planned_path"]
+    missing = [
+        line.split()[2].rstrip(":") for line in out.splitlines() if line.startswith("missing topic")
+    ]
+    assert missing == [
+        "/ee_pose",
+        "/arm_trajectory",
+        "/wheel_trajectory",
+        "/base_trajectory",
+        "/planned_path",
+    ]
     row = by(table(out, "plans"), "request", "1")
     assert close(row["torque"], run.plan_a.metrics["total_torque"])
     assert row["torque_samples"] == "-" and row["w_mean"] == "-"
     # The executions are known from the robot's statuses and timed by the plans' stamps.
     runs = table(out, "executions")
-    row_a, row_b = by(runs, "plan", cv.stamp_text(STAMP_A)), by(runs, "plan",
-                                                                 cv.stamp_text(STAMP_B))
+    row_a, row_b = (
+        by(runs, "plan", cv.stamp_text(STAMP_A)),
+        by(runs, "plan", cv.stamp_text(STAMP_B)),
+    )
     assert row_a["preempted"] == "yes" and close(row_a["duration_s"], HANDOVER_S, rel=1e-9)
     assert close(row_b["duration_s"], run.plan_b.duration, rel=1e-9)  # planner's duration_s
     assert row_a["ee_max_mm"] == "-"  # no plan to compare with
     assert close(row_a["diag_ee_max_mm"], 1000 * DIAG_A["ee_error_max_m"])
     assert close(row_a["slip_m_s"], INJECTED_SLIP)  # from odom alone
     drawn = {p.name for p in (bag / "review").glob("*.png")}
-    assert {figures.SCENE_FILE, figures.JOINTS_FILE, figures.TORQUES_FILE,
-            figures.MANIPULABILITY_FILE, "convergence_request_1.png"} <= drawn
+    assert {
+        figures.SCENE_FILE,
+        figures.JOINTS_FILE,
+        figures.TORQUES_FILE,
+        figures.MANIPULABILITY_FILE,
+        "convergence_request_1.png",
+    } <= drawn
     skipped = [line for line in out.splitlines() if line.startswith("skipped:")]
-    assert any(line.startswith(f"skipped: {figures.SCENE_FILE}: no planned paths")
-               for line in skipped)
+    assert any(
+        line.startswith(f"skipped: {figures.SCENE_FILE}: no planned paths") for line in skipped
+    )
 
 
 def test_an_empty_bag_reads_and_names_every_topic_missing(
@@ -462,14 +548,17 @@ def test_an_empty_bag_reads_and_names_every_topic_missing(
     bag = BagBuilder(tmp_path / "empty").finish()
     status, out, _ = review([str(bag)], capsys)
     assert status == 0
-    missing = [line.split()[2].rstrip(":") for line in out.splitlines()
-               if line.startswith("missing topic")]
+    missing = [
+        line.split()[2].rstrip(":") for line in out.splitlines() if line.startswith("missing topic")
+    ]
     assert missing == list(EXPECTED_TOPICS)
     assert not list((bag / "review").glob("*.png"))
 
 
 def test_a_bare_mcap_gives_the_same_review_as_its_bag(
-    run_bag: Path, full: tuple[int, str, str], tmp_path: Path,
+    run_bag: Path,
+    full: tuple[int, str, str],
+    tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     from_dir = full[1]
@@ -483,7 +572,10 @@ def test_a_bare_mcap_gives_the_same_review_as_its_bag(
 
 
 def test_a_truncated_mcap_still_reviews_what_was_written(
-    run: Run, run_bag: Path, full: tuple[int, str, str], tmp_path: Path,
+    run: Run,
+    run_bag: Path,
+    full: tuple[int, str, str],
+    tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     data = next(run_bag.glob("*.mcap")).read_bytes()
@@ -501,11 +593,14 @@ def test_a_truncated_mcap_still_reviews_what_was_written(
     assert (tmp_path / "killed_review" / figures.SCENE_FILE).is_file()
 
 
-@pytest.mark.parametrize("make", [
-    lambda d: d / "nothing_here",
-    lambda d: (d / "no_mcap").mkdir() or d / "no_mcap",
-    lambda d: (d / "text.mcap").write_text("not mcap") and d / "text.mcap",
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda d: d / "nothing_here",
+        lambda d: (d / "no_mcap").mkdir() or d / "no_mcap",
+        lambda d: (d / "text.mcap").write_text("not mcap") and d / "text.mcap",
+    ],
+)
 def test_an_unreadable_path_exits_2_with_one_line(
     make: Callable[[Path], Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -523,10 +618,10 @@ def test_recorded_tracking_agrees_with_what_the_fake_robot_reports(
     plans = []
     for plan, stamp in ((run.plan_a, STAMP_A), (run.plan_b, STAMP_B)):
         add_plan(bag, plan, stamp, stamp - NS // 5)
-        arm = cv.joint_trajectory_arrays(cv.arm_trajectory_msg(plan, stamp, "map"),
-                                         ARM_JOINT_NAMES)
+        arm = cv.joint_trajectory_arrays(cv.arm_trajectory_msg(plan, stamp, "map"), ARM_JOINT_NAMES)
         wheels = cv.joint_trajectory_arrays(
-            cv.wheel_trajectory_msg(plan, ROBOT, stamp, "map"), WHEEL_JOINT_NAMES)
+            cv.wheel_trajectory_msg(plan, ROBOT, stamp, "map"), WHEEL_JOINT_NAMES
+        )
         base = cv.base_trajectory_arrays(cv.base_trajectory_msg(plan, stamp, "map"))
         plans.append(ExecutablePlan(stamp, arm, wheels, base))
     follower = PlanFollower(ROBOT, run.plan_a.q[0], T0)
@@ -539,9 +634,18 @@ def test_recorded_tracking_agrees_with_what_the_fake_robot_reports(
         bag.add(t, "/odom", cv.odometry_msg(t, "map", "base_link", state.pose, state.twist))
         bag.add(t, "/ee_pose", cv.ee_pose_msg(ROBOT, state.q, t, "map"))
         for event in follower.events:
-            bag.add(t, "/diagnostics", status_array(
-                t, ROBOT_STATUS, ROBOT_NODE, event.level, event.message,
-                {"state": event.state, **event.values}))
+            bag.add(
+                t,
+                "/diagnostics",
+                status_array(
+                    t,
+                    ROBOT_STATUS,
+                    ROBOT_NODE,
+                    event.level,
+                    event.message,
+                    {"state": event.state, **event.values},
+                ),
+            )
         follower.events = []
     status, out, _ = review([str(bag.finish()), "--no-figures"], capsys)
     assert status == 0
@@ -553,8 +657,9 @@ def test_recorded_tracking_agrees_with_what_the_fake_robot_reports(
         assert float(row["diag_ee_max_mm"]) > 0
         assert float(row["ee_max_mm"]) == pytest.approx(float(row["diag_ee_max_mm"]), rel=0.05)
         assert float(row["ee_rms_mm"]) == pytest.approx(float(row["diag_ee_rms_mm"]), rel=0.05)
-        assert float(row["slip_asked_m_s"]) == pytest.approx(float(row["diag_slip_m_s"]),
-                                                             rel=0.05, abs=1e-6)
+        assert float(row["slip_asked_m_s"]) == pytest.approx(
+            float(row["diag_slip_m_s"]), rel=0.05, abs=1e-6
+        )
 
 
 def test_odd_statuses_are_tolerated() -> None:
@@ -562,14 +667,33 @@ def test_odd_statuses_are_tolerated() -> None:
     usual keys; a status without a request id."""
     array = status_array(T0, PLANNER_STATUS, PLANNER_NODE, "WARN", "request 7 x", {})
     assert isinstance(array.status[0].level, bytes)  # rclpy: byte fields are bytes
-    contents = BagContents(Path("x"), (), messages={"/diagnostics": [
-        BagMessage("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", T0, array)]})
+    contents = BagContents(
+        Path("x"),
+        (),
+        messages={
+            "/diagnostics": [
+                BagMessage("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", T0, array)
+            ]
+        },
+    )
     assert [s.level for s in statuses_of(contents)] == ["WARN"]
     statuses = [
-        Status(T0, "OK", PLANNER_STATUS, PLANNER_NODE, "request 7: generation 0",
-               {"request": "7", "generation": "0"}),
-        Status(T0 + 1, "WARN", PLANNER_STATUS, PLANNER_NODE, "request 7 cancelled by ~/cancel",
-               {"request": "7"}),
+        Status(
+            T0,
+            "OK",
+            PLANNER_STATUS,
+            PLANNER_NODE,
+            "request 7: generation 0",
+            {"request": "7", "generation": "0"},
+        ),
+        Status(
+            T0 + 1,
+            "WARN",
+            PLANNER_STATUS,
+            PLANNER_NODE,
+            "request 7 cancelled by ~/cancel",
+            {"request": "7"},
+        ),
         Status(T0 + 2, "OK", PLANNER_STATUS, PLANNER_NODE, "no request id", {}),
     ]
     (request,) = plan_requests(statuses)

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from mobman_ros.cli import OneLineArgumentParser, UsageError, fail, positive_int
-from mobman_ros.core.errors import PlanningInputError, ScenarioError
+from mobman_ros.core.errors import PlanningInputError, SettingsError
 from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.scenario import load_scenario
 
@@ -112,13 +112,13 @@ def default_scenarios_dir() -> Path:
 def paper_table(seeds: int, scenarios_dir: str | Path) -> list[Row]:
     """Plan every case of :data:`CASES` with GA seeds ``0..seeds-1``; rows in CASES order.
 
-    Raises PlanningInputError (ScenarioError for a missing file) on bad input.
+    Raises PlanningInputError (SettingsError for a missing file) on bad input.
     """
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ScenarioError(f"seeds must be an integer >= 1, got {seeds!r}")
+        raise SettingsError(f"seeds must be an integer >= 1, got {seeds!r}")
     folder = Path(scenarios_dir)
     if not folder.is_dir():
-        raise ScenarioError(f"scenarios directory {folder} does not exist")
+        raise SettingsError(f"scenarios directory {folder} does not exist")
     rows = []
     for case in CASES:
         scenario = load_scenario(folder / f"paper_{case.key}.yaml")

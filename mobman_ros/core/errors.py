@@ -10,7 +10,17 @@ class PlanningInputError(ValueError):
 
 
 class ScenarioError(PlanningInputError):
-    """A scenario, path or parameter set is malformed (missing key, NaN, wrong type...)."""
+    """A scenario, path or plan file is malformed (missing key, NaN, wrong type...)."""
+
+
+class SettingsError(PlanningInputError):
+    """A setting is out of its range: optimiser (ga.*), robot (robot.*), node parameter or
+    command-line option."""
+
+
+class MessageError(PlanningInputError):
+    """A ROS message cannot be used: wrong frame or joint names, no points, non-finite
+    values, times that do not increase, a plan that is over."""
 
 
 class PolygonError(PlanningInputError):

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 
 JOINT_NAMES = ("base_x", "base_y", "base_yaw", "theta4", "theta5", "theta6")
 ACTUATOR_NAMES = ("right_wheel", "left_wheel", "theta4", "theta5", "theta6")
@@ -78,21 +78,21 @@ class RobotParams:
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ScenarioError(f"robot.{name} must be a finite number > 0, got {value!r}")
+                raise SettingsError(f"robot.{name} must be a finite number > 0, got {value!r}")
         if self.platform_inertia is not None and not (
             math.isfinite(self.platform_inertia) and self.platform_inertia > 0
         ):
-            raise ScenarioError(
+            raise SettingsError(
                 f"robot.platform_inertia must be > 0 or null, got {self.platform_inertia!r}"
             )
         for name in ("yaw_limits", "shoulder_limits", "elbow_limits"):
             lower, upper = _pair(name, getattr(self, name))
             if not lower < upper:
-                raise ScenarioError(f"robot.{name} needs lower < upper, got [{lower}, {upper}]")
+                raise SettingsError(f"robot.{name} needs lower < upper, got [{lower}, {upper}]")
             object.__setattr__(self, name, (lower, upper))
         limits = tuple(float(v) for v in np.asarray(self.torque_limits, dtype=float).ravel())
         if len(limits) != 5 or not all(math.isfinite(v) and v > 0 for v in limits):
-            raise ScenarioError(
+            raise SettingsError(
                 "robot.torque_limits must be 5 finite magnitudes > 0 "
                 f"[right_wheel, left_wheel, theta4, theta5, theta6], got {self.torque_limits!r}"
             )
@@ -140,7 +140,7 @@ class RobotParams:
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
-            raise ScenarioError(
+            raise SettingsError(
                 f"unknown robot parameter(s) {unknown}; expected some of {sorted(known)}"
             )
         kwargs: dict[str, Any] = {}
@@ -178,22 +178,22 @@ def _max_manipulability(
 
 def _float(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{name} must be a number, got {value!r}")
+        raise SettingsError(f"{name} must be a number, got {value!r}")
     if not math.isfinite(value):
-        raise ScenarioError(f"{name} must be finite, got {value!r}")
+        raise SettingsError(f"{name} must be finite, got {value!r}")
     return float(value)
 
 
 def _floats(name: str, value: Any) -> list[float]:
     if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f"{name} must be a list of numbers, got {value!r}")
+        raise SettingsError(f"{name} must be a list of numbers, got {value!r}")
     return [_float(f"{name}[{i}]", v) for i, v in enumerate(value)]
 
 
 def _pair(name: str, value: Any) -> tuple[float, float]:
     numbers = _floats(f"robot.{name}", value)
     if len(numbers) != 2:
-        raise ScenarioError(f"robot.{name} must be [lower, upper], got {value!r}")
+        raise SettingsError(f"robot.{name} must be [lower, upper], got {value!r}")
     return numbers[0], numbers[1]
 
 

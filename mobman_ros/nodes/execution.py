@@ -33,7 +33,7 @@ from functools import cached_property
 import numpy as np
 
 from mobman_ros.core.dynamics import actuator_torques
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import MessageError
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.schedule import supersede
@@ -148,9 +148,9 @@ class ExecutablePlan:
 
 
 def check_pairing(arm: JointTrajectoryArrays, wheels: JointTrajectoryArrays) -> None:
-    """Arm and wheel trajectories of one plan must share the stamp; ScenarioError if not."""
+    """Arm and wheel trajectories of one plan must share the stamp; MessageError if not."""
     if arm.stamp_ns != wheels.stamp_ns:
-        raise ScenarioError(
+        raise MessageError(
             f"arm stamp {stamp_text(arm.stamp_ns)} and wheel stamp "
             f"{stamp_text(wheels.stamp_ns)} differ"
         )
@@ -259,7 +259,7 @@ class PlanFollower:
     def offer(self, plan: ExecutablePlan, now_ns: int | None = None) -> None:
         """Queue a plan that arrived at ``now_ns`` (default: the robot's time); it starts at
         its start (stamp plus shift, see the module docstring). Plans queued to start at or
-        after it are dropped (a newer plan replaces them). ScenarioError when it is over."""
+        after it are dropped (a newer plan replaces them). MessageError when it is over."""
         arrival = self.time_ns if now_ns is None else max(now_ns, self.time_ns)
         late = arrival - plan.stamp_ns
         shifted = ""
@@ -276,7 +276,7 @@ class PlanFollower:
                     "behind its stamps"
                 )
         if plan.end_ns <= arrival:
-            raise ScenarioError(
+            raise MessageError(
                 f"plan {plan.name} ended {(arrival - plan.end_ns) / NS:.3f} s ago"
                 + (f" (arrived {late / NS:.3f} s after its stamp)" if late > 0 else "")
             )

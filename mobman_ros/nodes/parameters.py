@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.inverse_kinematics import start_configuration
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
@@ -310,10 +310,10 @@ def planner_settings(values: Mapping[str, Any]) -> PlannerSettings:
     template = scenario_from_dict(mapping).with_changes(robot=robot)
     frame_id = str(values["frame_id"])
     if not frame_id:
-        raise ScenarioError("frame_id must name the planning frame, got ''")
+        raise SettingsError("frame_id must name the planning frame, got ''")
     handover_delay, start_lead = float(values["handover_delay"]), float(values["start_lead"])
     if not handover_delay > start_lead:
-        raise ScenarioError(
+        raise SettingsError(
             f"handover_delay ({handover_delay} s) must exceed start_lead ({start_lead} s), so a "
             "handover plan never starts before the plan it replaces"
         )
@@ -350,14 +350,14 @@ def fake_robot_settings(values: Mapping[str, Any]) -> FakeRobotSettings:
     robot = robot_from_parameters(values)
     ee = [float(v) for v in values["initial.ee"]]
     if len(ee) != 3 or not all(math.isfinite(v) for v in ee):
-        raise ScenarioError(f"initial.ee must be 3 finite numbers [x, y, z], got {ee}")
+        raise SettingsError(f"initial.ee must be 3 finite numbers [x, y, z], got {ee}")
     pose = tuple(float(values[f"initial.{k}"]) for k in ("x", "y", "heading"))
     if not all(math.isfinite(v) for v in pose):
-        raise ScenarioError(f"initial.x, y and heading must be finite, got {list(pose)}")
+        raise SettingsError(f"initial.x, y and heading must be finite, got {list(pose)}")
     q0 = start_configuration(robot, pose, np.array(ee), str(values["initial.elbow"]))
     for name in ("frame_id", "child_frame_id"):
         if not values[name]:
-            raise ScenarioError(f"{name} must not be empty")
+            raise SettingsError(f"{name} must not be empty")
     return FakeRobotSettings(
         robot=robot,
         rate=float(values["rate"]),

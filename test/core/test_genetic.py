@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers import (
     OPTIMIZERS,
     Evaluation,
@@ -142,9 +142,9 @@ def test_remainder_selection_all_zero_is_uniform_and_bad_fitness_refused():
     )
     share = np.bincount(chosen, minlength=5) / chosen.size
     assert np.all(np.abs(share - 0.2) <= 5 * math.sqrt(0.2 * 0.8 / chosen.size))
-    with pytest.raises(ScenarioError, match="fitness"):
+    with pytest.raises(SettingsError, match="fitness"):
         stochastic_remainder_selection(np.array([1.0, -0.5]), 2, rng)
-    with pytest.raises(ScenarioError, match="fitness"):
+    with pytest.raises(SettingsError, match="fitness"):
         stochastic_remainder_selection(np.array([1.0, np.nan]), 2, rng)
 
 
@@ -353,7 +353,7 @@ def test_settings_defaults_round_trip_and_refusals():
     assert (settings.population_size, settings.generations) == (50, 40)
     assert GeneticSettings.from_dict(settings.to_dict()) == settings
     assert GeneticSettings.from_dict({"population_size": 20.0}).population_size == 20
-    with pytest.raises(ScenarioError, match="unknown ga parameter.*popsize"):
+    with pytest.raises(SettingsError, match="unknown ga parameter.*popsize"):
         GeneticSettings.from_dict({"popsize": 10})
     bad = {
         "population_size": 1,
@@ -367,11 +367,11 @@ def test_settings_defaults_round_trip_and_refusals():
         "seed": -1,
     }
     for name, value in bad.items():
-        with pytest.raises(ScenarioError, match=f"ga.{name} must be"):
+        with pytest.raises(SettingsError, match=f"ga.{name} must be"):
             GeneticSettings(**{name: value})
-    with pytest.raises(ScenarioError, match="ga.population_size"):
+    with pytest.raises(SettingsError, match="ga.population_size"):
         GeneticSettings(population_size=True)
-    with pytest.raises(ScenarioError, match="ga.generations"):
+    with pytest.raises(SettingsError, match="ga.generations"):
         GeneticSettings(generations=2.5)
 
 
@@ -379,7 +379,7 @@ def test_bad_objective_bounds_refused():
     objective = ShiftedQuadratic()
     objective.upper = objective.upper.copy()
     objective.upper[2] = -6.0
-    with pytest.raises(ScenarioError, match="lower <= upper"):
+    with pytest.raises(SettingsError, match="lower <= upper"):
         run_genetic(objective)
 
 
@@ -399,7 +399,7 @@ def test_random_search_budget_batches_and_cancel():
     assert _history_rows(again) == _history_rows(result)
     stopped = run_random_search(ShiftedQuadratic(), should_stop=_stop_after(2))
     assert stopped.cancelled and stopped.evaluations == 100
-    with pytest.raises(ScenarioError, match="batch_size"):
+    with pytest.raises(SettingsError, match="batch_size"):
         run_random_search(objective, batch_size=0)
 
 

@@ -14,7 +14,13 @@ import numpy as np
 import pytest
 import yaml
 
-from mobman_ros.core.errors import PlanningInputError, PolygonError, ScenarioError
+from mobman_ros.core.errors import (
+    MessageError,
+    PlanningInputError,
+    PolygonError,
+    ScenarioError,
+    SettingsError,
+)
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.scenario import Scenario, load_scenario, scenario_from_dict
 
@@ -110,8 +116,8 @@ BAD = [
     ("unknown-weights", changed(weights__mu=1.0), ScenarioError, r"\['mu'\] in weights"),
     ("unknown-bounds", changed(acceleration_bounds__yaw=[0, 1]), ScenarioError, r"'yaw'"),
     ("unknown-repair", changed(repair={"tries": 3}), ScenarioError, r"\['tries'\] in repair"),
-    ("unknown-robot", changed(robot={"wheels": 4}), ScenarioError, r"robot parameter.*wheels"),
-    ("unknown-ga", changed(ga__elitism=True), ScenarioError, r"elitism"),
+    ("unknown-robot", changed(robot={"wheels": 4}), SettingsError, r"robot parameter.*wheels"),
+    ("unknown-ga", changed(ga__elitism=True), SettingsError, r"elitism"),
     # NaN and infinities
     ("nan-waypoint", changed(path__waypoints=[[2, NAN, 1], [0, 0, 1]]), ScenarioError,
      r"path\.waypoints"),
@@ -121,8 +127,8 @@ BAD = [
     ("nan-eps", changed(weights__eps=NAN), ScenarioError, r"weights\.eps"),
     ("nan-vertex", changed(obstacles=[[[0, 0], [1, NAN], [1, 1]]]), ScenarioError,
      r"obstacles\[0\]"),
-    ("nan-robot", changed(robot={"forearm_mass": NAN}), ScenarioError, r"robot\.forearm_mass"),
-    ("nan-ga", changed(ga__crossover_probability=NAN), ScenarioError, r"ga\.crossover"),
+    ("nan-robot", changed(robot={"forearm_mass": NAN}), SettingsError, r"robot\.forearm_mass"),
+    ("nan-ga", changed(ga__crossover_probability=NAN), SettingsError, r"ga\.crossover"),
     ("nan-times", changed(path__times=[0, NAN]), ScenarioError, r"path\.times"),
     # the path
     ("empty-path", changed(path__waypoints=[]), ScenarioError, r"path\.waypoints is empty"),
@@ -157,15 +163,15 @@ BAD = [
      r"acceleration_bounds\.shoulder"),
     ("negative-attempts", changed(repair={"attempts": -1}), ScenarioError, r"repair\.attempts"),
     ("zero-step", changed(repair={"heading_step": 0}), ScenarioError, r"repair\.heading_step"),
-    ("negative-length", changed(robot={"upper_arm_length": -1.0}), ScenarioError,
+    ("negative-length", changed(robot={"upper_arm_length": -1.0}), SettingsError,
      r"robot\.upper_arm_length"),
-    ("reversed-limits", changed(robot={"yaw_limits": [1.0, -1.0]}), ScenarioError,
+    ("reversed-limits", changed(robot={"yaw_limits": [1.0, -1.0]}), SettingsError,
      r"robot\.yaw_limits"),
-    ("four-torques", changed(robot={"torque_limits": [1, 2, 3, 4]}), ScenarioError,
+    ("four-torques", changed(robot={"torque_limits": [1, 2, 3, 4]}), SettingsError,
      r"robot\.torque_limits"),
-    ("text-mass", changed(robot={"column_mass": "heavy"}), ScenarioError, r"robot\.column_mass"),
-    ("zero-population", changed(ga__population_size=0), ScenarioError, r"ga\.population_size"),
-    ("big-mutation", changed(ga__mutation_probability=2.0), ScenarioError,
+    ("text-mass", changed(robot={"column_mass": "heavy"}), SettingsError, r"robot\.column_mass"),
+    ("zero-population", changed(ga__population_size=0), SettingsError, r"ga\.population_size"),
+    ("big-mutation", changed(ga__mutation_probability=2.0), SettingsError,
      r"ga\.mutation_probability"),
     ("start-not-mapping", changed(start=5), ScenarioError, r"start must be a mapping"),
     ("path-not-mapping", changed(path=[1, 2]), ScenarioError, r"path must be a mapping"),
@@ -187,8 +193,8 @@ def test_bad_scenarios_are_refused_naming_the_key(tmp_path, data, error, match):
 
 
 def test_every_refusal_is_a_planning_input_error():
-    assert issubclass(ScenarioError, PlanningInputError)
-    assert issubclass(PolygonError, PlanningInputError)
+    for error in (ScenarioError, SettingsError, MessageError, PolygonError):
+        assert issubclass(error, PlanningInputError)
 
 
 @pytest.mark.parametrize(

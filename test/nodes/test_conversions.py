@@ -11,7 +11,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from mobman_ros.core.errors import PolygonError, ScenarioError
+from mobman_ros.core.errors import MessageError, PolygonError
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.planner import plan_scenario
@@ -89,7 +89,7 @@ def test_strictly_increasing_pose_stamps_give_the_timing_from_the_first():
 def test_bad_paths_raise_scenario_errors_that_say_why(edit, expected):
     msg = cv.path_msg(PAPER_LINE, "map")
     edit(msg)
-    with pytest.raises(ScenarioError, match=expected):
+    with pytest.raises(MessageError, match=expected):
         cv.path_waypoints(msg, "map")
 
 
@@ -244,7 +244,7 @@ def _two_point_trajectory(names=ARM_JOINT_NAMES, times=(0.0, 1.0), value=0.0, ve
     ],
 )
 def test_bad_trajectories_are_refused(msg, expected):
-    with pytest.raises(ScenarioError, match=expected):
+    with pytest.raises(MessageError, match=expected):
         cv.joint_trajectory_arrays(msg, ARM_JOINT_NAMES)
 
 
@@ -283,7 +283,7 @@ def test_robot_state_from_odometry_and_joint_states():
     q, wheels = cv.robot_state(odom, joints)
     np.testing.assert_allclose(q, [3.0, -0.5, 2.6779, 0.1, 0.86, -1.7], atol=1e-12)
     np.testing.assert_array_equal(wheels, [1.0, 2.0])
-    with pytest.raises(ScenarioError, match="theta5"):
+    with pytest.raises(MessageError, match="theta5"):
         cv.robot_state(Odometry(), JointState(name=["theta4", "theta6"], position=[0.0, 0.0]))
 
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from mobman_ros.core.errors import PolygonError, ScenarioError, UnreachableError
+from mobman_ros.core.errors import PolygonError, ScenarioError, SettingsError, UnreachableError
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
@@ -106,15 +106,15 @@ def test_nan_goals_mean_automatic_and_nan_inertia_means_box():
 @pytest.mark.parametrize(
     ("changes", "error", "expected"),
     [
-        ({"robot.wheel_radius": -0.05}, ScenarioError, "robot.wheel_radius must be a finite"),
-        ({"robot.yaw_limits": [1.0, -1.0]}, ScenarioError, "yaw_limits needs lower < upper"),
-        ({"robot.torque_limits": [1.0, 2.0]}, ScenarioError, "torque_limits must be 5"),
+        ({"robot.wheel_radius": -0.05}, SettingsError, "robot.wheel_radius must be a finite"),
+        ({"robot.yaw_limits": [1.0, -1.0]}, SettingsError, "yaw_limits needs lower < upper"),
+        ({"robot.torque_limits": [1.0, 2.0]}, SettingsError, "torque_limits must be 5"),
         ({"weights.eps": 0.0, "weights.lam": 0.0}, ScenarioError, "both 0"),
-        ({"ga.crossover_probability": 1.5}, ScenarioError, "ga.crossover_probability"),
+        ({"ga.crossover_probability": 1.5}, SettingsError, "ga.crossover_probability"),
         ({"start.elbow": "sideways"}, ScenarioError, "start.elbow"),
         ({"output_dt": 9.0}, ScenarioError, "longer than the duration"),
-        ({"handover_delay": 0.1, "start_lead": 0.2}, ScenarioError, "must exceed start_lead"),
-        ({"frame_id": ""}, ScenarioError, "frame_id"),
+        ({"handover_delay": 0.1, "start_lead": 0.2}, SettingsError, "must exceed start_lead"),
+        ({"frame_id": ""}, SettingsError, "frame_id"),
         ({"static_obstacles": "[[[0, 0], [1, 1]]]"}, PolygonError, r"static_obstacles\[0\]"),
         ({"acceleration_bounds.heading": [1.0, 1.0]}, ScenarioError, "lower < upper"),
     ],

@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 
 # Relative margin by which f_max exceeds the least value keeping F > 0; see cost_ceiling.
 CEILING_MARGIN = 0.01
@@ -160,7 +160,7 @@ class CandidateArchive:
 
     def __init__(self, dimension: int, keep: int, penalty_fraction: float) -> None:
         if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
-            raise ScenarioError(f"keep must be an integer >= 1, got {keep!r}")
+            raise SettingsError(f"keep must be an integer >= 1, got {keep!r}")
         self.keep = keep
         self.penalty_fraction = penalty_fraction
         self._x = {ok: np.empty((0, dimension)) for ok in (True, False)}
@@ -233,33 +233,33 @@ def checked_bounds(objective: Objective) -> tuple[np.ndarray, np.ndarray]:
     lower = np.asarray(objective.lower, dtype=float)
     upper = np.asarray(objective.upper, dtype=float)
     if lower.ndim != 1 or lower.shape != upper.shape or lower.size == 0:
-        raise ScenarioError(
+        raise SettingsError(
             f"objective bounds must be two (D,) arrays with D >= 1, got shapes "
             f"{lower.shape} and {upper.shape}"
         )
     if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
-        raise ScenarioError("objective bounds must be finite")
+        raise SettingsError("objective bounds must be finite")
     if np.any(lower > upper):
         bad = np.flatnonzero(lower > upper).tolist()
-        raise ScenarioError(f"objective bounds need lower <= upper; broken at parameters {bad}")
+        raise SettingsError(f"objective bounds need lower <= upper; broken at parameters {bad}")
     return lower, upper
 
 
 def checked_evaluation(evaluation: Evaluation, count: int) -> Evaluation:
-    """The three fields of ``evaluation`` as ``(count,)`` float/bool arrays, or ScenarioError."""
+    """The three fields of ``evaluation`` as ``(count,)`` float/bool arrays, or SettingsError."""
     cost = np.asarray(evaluation.cost, dtype=float)
     valid = np.asarray(evaluation.valid, dtype=bool)
     torque_ok = np.asarray(evaluation.torque_ok, dtype=bool)
     for name, value in (("cost", cost), ("valid", valid), ("torque_ok", torque_ok)):
         if value.shape != (count,):
-            raise ScenarioError(
+            raise SettingsError(
                 f"objective returned {name} of shape {value.shape}, expected ({count},)"
             )
     violation = getattr(evaluation, "violation", None)
     if violation is not None:
         violation = np.asarray(violation, dtype=float)
         if violation.shape != (count,):
-            raise ScenarioError(
+            raise SettingsError(
                 f"objective returned violation of shape {violation.shape}, expected ({count},)"
             )
     return Evaluation(cost=cost, valid=valid, torque_ok=torque_ok, violation=violation)

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import (
     CandidateArchive,
     Evaluation,
@@ -82,12 +82,12 @@ class GeneticSettings:
             kind = "an integer" if integer else "a number"
             numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
             if not numeric or (integer and not isinstance(value, int)):
-                raise ScenarioError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
+                raise SettingsError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
             inside = (value >= lo if lo_in else value > lo) and (
                 value <= hi if hi_in else value < hi
             )
             if not (math.isfinite(value) and inside):
-                raise ScenarioError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
+                raise SettingsError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
             if not integer:
                 object.__setattr__(self, name, float(value))
 
@@ -109,7 +109,7 @@ class GeneticSettings:
         values = dict(values or {})
         unknown = sorted(set(values) - set(_RANGES))
         if unknown:
-            raise ScenarioError(
+            raise SettingsError(
                 f"unknown ga parameter(s) {unknown}; expected some of {sorted(_RANGES)}"
             )
         for name, value in values.items():
@@ -131,7 +131,7 @@ def decode(
     n = genomes.shape[0]
     dimension = lower.size
     if genomes.shape[1:] != (dimension * bits_per_parameter,):
-        raise ScenarioError(
+        raise SettingsError(
             f"genomes must be (n, {dimension * bits_per_parameter}), got {genomes.shape}"
         )
     weights = 2.0 ** np.arange(bits_per_parameter - 1, -1, -1)
@@ -236,11 +236,11 @@ def stochastic_remainder_selection(
     """
     fitness = np.asarray(fitness, dtype=float)
     if fitness.ndim != 1 or fitness.size == 0:
-        raise ScenarioError(f"fitness must be a non-empty (P,) array, got shape {fitness.shape}")
+        raise SettingsError(f"fitness must be a non-empty (P,) array, got shape {fitness.shape}")
     if not np.all(np.isfinite(fitness)) or np.any(fitness < 0):
-        raise ScenarioError("fitness must be finite and >= 0 for selection")
+        raise SettingsError("fitness must be finite and >= 0 for selection")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ScenarioError(f"selection count n must be an integer >= 0, got {n!r}")
+        raise SettingsError(f"selection count n must be an integer >= 0, got {n!r}")
     total = fitness.sum()
     if total <= 0:
         return rng.integers(0, fitness.size, size=n)
@@ -334,7 +334,7 @@ def run_genetic(
     """
     settings = GeneticSettings() if settings is None else settings
     if not isinstance(settings, GeneticSettings):
-        raise ScenarioError(f"settings must be GeneticSettings, got {type(settings).__name__}")
+        raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
     lower, upper = checked_bounds(objective)
     rng = np.random.default_rng(settings.seed)
     n, bits = settings.population_size, settings.bits_per_parameter

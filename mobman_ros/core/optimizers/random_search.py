@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import (
     CandidateArchive,
     Objective,
@@ -43,11 +43,11 @@ def run_random_search(
         ("seed", seed, 0),
     ):
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
-            raise ScenarioError(
+            raise SettingsError(
                 f"random search {name} must be an integer >= {least}, got {value!r}"
             )
     if not 0.0 <= penalty_fraction < 1.0:
-        raise ScenarioError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
+        raise SettingsError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
     lower, upper = checked_bounds(objective)
     rng = np.random.default_rng(seed)
     archive = CandidateArchive(lower.size, keep, penalty_fraction)

@@ -9,7 +9,7 @@ import numpy as np
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import MessageError
 from mobman_ros.nodes.conversions.stamps import header_msg, time_ns
 
 
@@ -18,21 +18,21 @@ def path_waypoints(msg: Path, frame_id: str) -> tuple[np.ndarray, np.ndarray | N
 
     The times are the pose stamps relative to the first one when they strictly increase,
     else None (the planner then uses its ``duration`` with rest-to-rest timing). Orientation
-    is ignored. Raises ScenarioError for a frame other than ``frame_id``, no poses, or a
+    is ignored. Raises MessageError for a frame other than ``frame_id``, no poses, or a
     non-finite position.
     """
     if msg.header.frame_id != frame_id:
-        raise ScenarioError(
+        raise MessageError(
             f"ee_path is in frame '{msg.header.frame_id}'; expected the planning frame '{frame_id}'"
         )
     if not msg.poses:
-        raise ScenarioError("ee_path has no poses; expected at least one [x, y, z] pose")
+        raise MessageError("ee_path has no poses; expected at least one [x, y, z] pose")
     points = np.array(
         [[p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in msg.poses]
     )
     bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
     if bad.size:
-        raise ScenarioError(
+        raise MessageError(
             f"ee_path pose {int(bad[0])} has a non-finite position {points[bad[0]].tolist()}; "
             "expected finite x, y, z in metres"
         )

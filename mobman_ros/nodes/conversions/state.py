@@ -15,7 +15,7 @@ from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import MessageError
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.nodes.conversions.poses import (
@@ -67,14 +67,14 @@ def joint_state_msg(
 
 
 def joint_positions(msg: JointState, names: Sequence[str]) -> np.ndarray:
-    """Positions (len(names),) of the named joints; ScenarioError when one is missing."""
+    """Positions (len(names),) of the named joints; MessageError when one is missing."""
     index = {n: i for i, n in enumerate(msg.name)}
     missing = [n for n in names if n not in index or index[n] >= len(msg.position)]
     if missing:
-        raise ScenarioError(f"joint_states lacks positions of {missing}")
+        raise MessageError(f"joint_states lacks positions of {missing}")
     values = np.array([msg.position[index[n]] for n in names], dtype=float)
     if not np.all(np.isfinite(values)):
-        raise ScenarioError(f"joint_states has non-finite positions for {list(names)}")
+        raise MessageError(f"joint_states has non-finite positions for {list(names)}")
     return values
 
 
@@ -83,11 +83,11 @@ def robot_state(odom: Odometry, joints: JointState) -> tuple[np.ndarray, np.ndar
     (2,) ``[right, left]`` (zeros when joint_states has no wheel joints)."""
     pose = odometry_pose(odom)
     if not np.all(np.isfinite(pose)):
-        raise ScenarioError("odom has a non-finite pose")
+        raise MessageError("odom has a non-finite pose")
     q = np.concatenate((pose, joint_positions(joints, ARM_JOINT_NAMES)))
     try:
         wheels = joint_positions(joints, WHEEL_JOINT_NAMES)
-    except ScenarioError:
+    except MessageError:
         wheels = np.zeros(2)
     return q, wheels
 

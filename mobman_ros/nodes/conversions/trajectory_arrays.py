@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import MessageError
 from mobman_ros.nodes.conversions.plans import BASE_JOINT_NAME
 from mobman_ros.nodes.conversions.poses import quaternion_yaw, twist_values
 from mobman_ros.nodes.conversions.stamps import duration_seconds, time_ns
@@ -42,19 +42,19 @@ def joint_trajectory_arrays(
 ) -> JointTrajectoryArrays:
     """Arrays of a trajectory for exactly ``joint_names`` (any order in the message).
 
-    Raises ScenarioError for other joint names, no points, time_from_start not strictly
+    Raises MessageError for other joint names, no points, time_from_start not strictly
     increasing, missing positions, velocities or accelerations (effort may be empty: zeros),
     or non-finite values.
     """
     names = list(msg.joint_names)
     if sorted(names) != sorted(joint_names) or len(set(names)) != len(names):
-        raise ScenarioError(f"{label} has joints {names}; expected {list(joint_names)}")
+        raise MessageError(f"{label} has joints {names}; expected {list(joint_names)}")
     if not msg.points:
-        raise ScenarioError(f"{label} has no points")
+        raise MessageError(f"{label} has no points")
     order = [names.index(n) for n in joint_names]
     t = np.array([duration_seconds(p.time_from_start) for p in msg.points])
     if t[0] < 0 or np.any(np.diff(t) <= 0):
-        raise ScenarioError(f"{label} time_from_start must start >= 0 and increase strictly")
+        raise MessageError(f"{label} time_from_start must start >= 0 and increase strictly")
     columns = []
     for field in ("positions", "velocities", "accelerations", "effort"):
         rows = [list(getattr(p, field)) for p in msg.points]
@@ -62,12 +62,12 @@ def joint_trajectory_arrays(
             rows = [[0.0] * len(names) for _ in rows]
         lengths = {len(r) for r in rows}
         if lengths != {len(names)}:
-            raise ScenarioError(
+            raise MessageError(
                 f"{label} points must each have {len(names)} {field}; got lengths {sorted(lengths)}"
             )
         array = np.array(rows, dtype=float)[:, order]
         if not np.all(np.isfinite(array)):
-            raise ScenarioError(f"{label} has non-finite {field}")
+            raise MessageError(f"{label} has non-finite {field}")
         columns.append(array)
     return JointTrajectoryArrays(time_ns(msg.header.stamp), tuple(joint_names), t, *columns)
 
@@ -107,24 +107,24 @@ class BaseTrajectoryArrays:
 def base_trajectory_arrays(
     msg: MultiDOFJointTrajectory, label: str = "base_trajectory"
 ) -> BaseTrajectoryArrays:
-    """Arrays of the base trajectory; raises ScenarioError for another joint than ``base``,
+    """Arrays of the base trajectory; raises MessageError for another joint than ``base``,
     no points, non-increasing times, missing velocities/accelerations or non-finite values."""
     if list(msg.joint_names) != [BASE_JOINT_NAME]:
-        raise ScenarioError(
+        raise MessageError(
             f"{label} has joints {list(msg.joint_names)}; expected ['{BASE_JOINT_NAME}']"
         )
     if not msg.points:
-        raise ScenarioError(f"{label} has no points")
+        raise MessageError(f"{label} has no points")
     if any(
         len(p.transforms) != 1 or len(p.velocities) != 1 or len(p.accelerations) != 1
         for p in msg.points
     ):
-        raise ScenarioError(
+        raise MessageError(
             f"{label} points must each have one transform, one velocity and one acceleration"
         )
     t = np.array([duration_seconds(p.time_from_start) for p in msg.points])
     if t[0] < 0 or np.any(np.diff(t) <= 0):
-        raise ScenarioError(f"{label} time_from_start must start >= 0 and increase strictly")
+        raise MessageError(f"{label} time_from_start must start >= 0 and increase strictly")
     pose = np.array(
         [
             [
@@ -138,7 +138,7 @@ def base_trajectory_arrays(
     twist = np.array([twist_values(p.velocities[0]) for p in msg.points])
     rate = np.array([twist_values(p.accelerations[0]) for p in msg.points])
     if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(twist)) and np.all(np.isfinite(rate))):
-        raise ScenarioError(f"{label} has non-finite values")
+        raise MessageError(f"{label} has non-finite values")
     pose[:, 2] = np.unwrap(pose[:, 2])
     return BaseTrajectoryArrays(time_ns(msg.header.stamp), t, pose, twist, rate)
 
@@ -148,7 +148,7 @@ def whole_body_motion(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``q, qd, qdd`` (S, 6) of a plan from its base and arm trajectories (same time grid)."""
     if base.t.shape != arm.t.shape or np.max(np.abs(base.t - arm.t)) > 1e-9:
-        raise ScenarioError("base and arm trajectories must share their time_from_start grid")
+        raise MessageError("base and arm trajectories must share their time_from_start grid")
     pose, rates, accelerations = base.world_motion()
     return (
         np.hstack((pose, arm.positions)),

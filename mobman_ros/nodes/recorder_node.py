@@ -41,12 +41,9 @@ from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 from mobman_ros.nodes.lifecycle import run_node
-from mobman_ros.recording.bag_writer import (
-    BagWriter,
-    OfferedQos,
-    SpooledBagWriter,
-    new_bag_directory,
-)
+from mobman_ros.recording.bag_writer import BagWriter, new_bag_directory
+from mobman_ros.recording.offered_qos import OfferedQos
+from mobman_ros.recording.spooled_writer import SpooledBagWriter
 
 NODE_NAME = "mobman_recorder"
 DEFAULT_TOPICS = (

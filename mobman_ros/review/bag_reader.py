@@ -3,7 +3,7 @@
 Decoding is mcap-ros2-support's (``read_ros2_messages``), which reads every message rclpy
 serializes (notes/ros2-pip.md section 8). A file whose summary cannot be read (the recorder
 was killed: no summary, no footer, maybe half a chunk) is read again linearly over the
-complete chunks (``mobman_ros.recording.bag_writer.iter_recovered_messages``), so a cut bag
+complete chunks (``mobman_ros.recording.recovery.iter_recovered_messages``), so a cut bag
 still gives everything that reached the disk.
 
 Times are integer nanoseconds since the Unix epoch: ``log_time_ns`` is when the recorder
@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 from mcap.reader import make_reader
 
-from mobman_ros.recording.bag_writer import iter_recovered_messages
+from mobman_ros.recording.recovery import iter_recovered_messages
 
 with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecation at import
     warnings.simplefilter("ignore", DeprecationWarning)

@@ -26,23 +26,21 @@ from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from mobman_ros.recording.bag_writer import (
-    DURATION_INFINITE_NS,
-    BagWriter,
-    OfferedQos,
-    SpooledBagWriter,
-    dump_offered_qos,
-    iter_recovered_messages,
-    new_bag_directory,
-    parse_offered_qos,
-    recover_bag,
-)
+from mobman_ros.recording.bag_writer import BagWriter, new_bag_directory
 from mobman_ros.recording.message_definitions import (
     DELIMITER,
     MessageDefinitionNotFound,
     interface_share_prefixes,
     message_definition,
 )
+from mobman_ros.recording.offered_qos import (
+    DURATION_INFINITE_NS,
+    OfferedQos,
+    dump_offered_qos,
+    parse_offered_qos,
+)
+from mobman_ros.recording.recovery import iter_recovered_messages, recover_bag
+from mobman_ros.recording.spooled_writer import SpooledBagWriter
 
 with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecation at import
     warnings.simplefilter("ignore", DeprecationWarning)

@@ -42,12 +42,8 @@ from mobman_ros.nodes.recorder_node import (
     offered_qos_from_profile,
     subscription_qos,
 )
-from mobman_ros.recording.bag_writer import (
-    DURATION_INFINITE_NS,
-    OfferedQos,
-    iter_recovered_messages,
-    recover_bag,
-)
+from mobman_ros.recording.offered_qos import DURATION_INFINITE_NS, OfferedQos
+from mobman_ros.recording.recovery import iter_recovered_messages, recover_bag
 from support.processes import clean_fastdds_shm
 
 with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecation at import

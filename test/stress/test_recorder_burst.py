@@ -29,7 +29,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.recording.bag_writer import iter_recovered_messages
+from mobman_ros.recording.recovery import iter_recovered_messages
 
 TOPIC = "/burst"
 MAX_LOSS_S = 1.0

@@ -7,7 +7,7 @@ so positions, velocities and torques are continuous across the switch.
 
 Where the path's first point is away from the end effector, the general method *joins* it:
 the plan first runs a smooth blend, the quintic of eqs 29-39 in each coordinate
-(:func:`~mobman_ros.core.trajectories.join_coefficients`), from where the end effector is,
+(:func:`~mobman_ros.core.ee_paths.join_coefficients`), from where the end effector is,
 with its velocity and acceleration, onto the path's first point, where the path starts as
 requested (from rest, its stamps shifted); position, velocity and acceleration are
 continuous at both ends of the join. The join takes :func:`join_duration` seconds,
@@ -19,17 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from mobman_ros.core.ee_paths import JOIN_MATCHED_ORDER, SmoothPath, join_coefficients
 from mobman_ros.core.errors import JoinError
 from mobman_ros.core.kinematics import ee_acceleration, ee_velocity, forward_kinematics
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.scenario import Scenario, StartState
-from mobman_ros.core.trajectories import (
-    JOIN_MATCHED_ORDER,
-    SmoothPath,
-    interpolate_quintic,
-    join_coefficients,
-    polynomial_derivatives,
-)
+from mobman_ros.core.trajectories import interpolate_quintic, polynomial_derivatives
 
 # A path whose first point is at most this far from the current end effector starts there
 # (its first point is replaced by the end effector's position); farther, it is joined, m.

@@ -17,11 +17,11 @@ from typing import Any
 import numpy as np
 import yaml
 
+from mobman_ros.core.ee_paths import EndEffectorPath
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.geometry import validate_polygon
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.trajectories import EndEffectorPath
 
 # Bounds that keep the numerics finite (squared lengths and times, spline knot spacing) and
 # the plan's size bounded; input beyond them is refused with a ScenarioError.

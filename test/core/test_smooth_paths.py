@@ -14,6 +14,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from mobman_ros.core.ee_paths import EndEffectorPath, SmoothPath
 from mobman_ros.core.errors import JoinError, PlanningInputError
 from mobman_ros.core.handover import (
     JOIN_ACCELERATION,
@@ -27,13 +28,7 @@ from mobman_ros.core.kinematics import ee_acceleration, ee_velocity, forward_kin
 from mobman_ros.core.planner import motion_of, plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import load_scenario
-from mobman_ros.core.trajectories import (
-    EndEffectorPath,
-    QuinticSpline,
-    SmoothPath,
-    polynomial_derivatives,
-    septic_rest_to_rest,
-)
+from mobman_ros.core.trajectories import QuinticSpline, polynomial_derivatives, septic_rest_to_rest
 
 EPS = 1e-7  # s either side of a knot for one-sided limits of the composed (untimed) path
 

@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
+from mobman_ros.core.ee_paths import EndEffectorPath
 from mobman_ros.core.trajectories import (
-    EndEffectorPath,
     clamped_spline_slopes,
     correction_basis,
     evaluate_hermite,

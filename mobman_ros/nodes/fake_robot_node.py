@@ -30,7 +30,8 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
-from mobman_ros.nodes.execution import Event, ExecutablePlan, PathReference, PlanFollower
+from mobman_ros.nodes.executable_plan import ExecutablePlan, PathReference
+from mobman_ros.nodes.execution import Event, PlanFollower
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
 from mobman_ros.nodes.qos import EVENTS, LATCHED, LATCHED_IN, STATE

@@ -3,7 +3,7 @@
 The platform: quintic of the base trajectory (its world-frame pose, rates and
 accelerations), else linear in the planned path (rates: the slope of the segment); the arm:
 quintic of the arm trajectory. Times are s from the plan's stamp, clamped to the plan. The
-fake robot tracks the same reference (``mobman_ros.nodes.execution.ExecutablePlan``).
+fake robot tracks the same reference (``mobman_ros.nodes.executable_plan.ExecutablePlan``).
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes.execution import ExecutablePlan, PlanFollower, drive_arc
+from mobman_ros.nodes.executable_plan import ExecutablePlan
+from mobman_ros.nodes.execution import PlanFollower, drive_arc
 
 NS = 1_000_000_000
 T0 = 1_700_000_000 * NS

@@ -34,7 +34,8 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParam
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes import status_names as sn
-from mobman_ros.nodes.execution import ExecutablePlan, PlanFollower
+from mobman_ros.nodes.executable_plan import ExecutablePlan
+from mobman_ros.nodes.execution import PlanFollower
 from mobman_ros.recording.bag_writer import BagWriter
 from mobman_ros.review import figures
 from mobman_ros.review.bag_reader import BagContents, BagMessage

@@ -37,7 +37,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 
 ROOT = Path(__file__).resolve().parents[1]
 # test/support/ holds the probe the tests use too (under pytest: pyproject.toml's pythonpath).

@@ -11,8 +11,8 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.qos import LATCHED
+from mobman_ros.protocol import names as sn
 
 # The planner's outputs that the fake robot and the recorder both subscribe to.
 PLAN_TOPICS = ("arm_trajectory", "wheel_trajectory", "base_trajectory", "planned_path")

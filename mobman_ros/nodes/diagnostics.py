@@ -1,6 +1,6 @@
 """Reporting on ``/diagnostics`` and the log together, as both nodes do.
 
-A status is published as a one-status DiagnosticArray (levels OK, WARN, ERROR) and, unless
+A status is published as a one-status DiagnosticArray (a :class:`Level`) and, unless
 it is routine progress, logged at the matching severity.
 """
 
@@ -12,14 +12,15 @@ from collections.abc import Callable
 from typing import Any
 
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.protocol.levels import Level
 
 
-def log_line(logger: Any, level: str, message: str) -> None:
+def log_line(logger: Any, level: Level, message: str) -> None:
     """Log at a diagnostic level's severity (one call site per severity: rclpy refuses a
     severity change at a call site)."""
-    if level == "OK":
+    if level is Level.OK:
         logger.info(message)
-    elif level == "WARN":
+    elif level is Level.WARN:
         logger.warning(message)
     else:
         logger.error(message)
@@ -29,7 +30,7 @@ def publish_status(
     publisher: Any,
     stamp_ns: int,
     name: str,
-    level: str,
+    level: Level,
     message: str,
     values: dict[str, Any],
     hardware_id: str,

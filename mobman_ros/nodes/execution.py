@@ -44,6 +44,7 @@ from mobman_ros.nodes.conversions import (
     stamp_text,
     wrap_angle,
 )
+from mobman_ros.protocol.levels import Level
 
 NS = 1_000_000_000
 REST_RATE = 1e-9  # rad/s: a first point with every rate at most this is a start from rest
@@ -220,7 +221,7 @@ class Tracking:
 class Event:
     """Something the node reports: level (OK, WARN, ERROR), state, message, values."""
 
-    level: str
+    level: Level
     state: str
     message: str
     values: dict = field(default_factory=dict)
@@ -289,7 +290,7 @@ class PlanFollower:
         if dropped:
             message += f"; replaces queued plan(s) {', '.join(dropped)}"
         values = {"plan": plan.name, "late_s": max(late, 0) / NS, "shift_s": plan.shift_ns / NS}
-        self.events.append(Event("WARN" if shifted else "OK", "queued", message, values))
+        self.events.append(Event(Level.WARN if shifted else Level.OK, "queued", message, values))
 
     def _at_rest(self, time_ns: int) -> bool:
         """Whether the robot is at rest at ``time_ns``: no plan running then or before."""
@@ -333,14 +334,13 @@ class PlanFollower:
                     f": it became due {elapsed:.3f} s after its start, and a plan cannot be "
                     "joined under way unless the robot is in its state at that time"
                 )
-            self.events.append(
-                Event("ERROR", "refused", f"refused plan {plan.name}: {why}", {"plan": plan.name})
-            )
+            refused = f"refused plan {plan.name}: {why}"
+            self.events.append(Event(Level.ERROR, "refused", refused, {"plan": plan.name}))
             return
         if self.current is not None:
             self.events.append(
                 Event(
-                    "WARN",
+                    Level.WARN,
                     "preempted",
                     f"preempted plan {self.current.name} by plan {plan.name}",
                     {"plan": self.current.name, "by": plan.name, **self.tracking.values()},
@@ -360,7 +360,7 @@ class PlanFollower:
         if plan.stop:
             self.events.append(self._stopping_event(plan, values))
         else:
-            self.events.append(Event("OK", "executing", f"executing plan {plan.name}", values))
+            self.events.append(Event(Level.OK, "executing", f"executing plan {plan.name}", values))
 
     def mark_stop(self, stamp_ns: int) -> None:
         """The plan of ``stamp_ns`` is a stop plan (its announcement may come after it)."""
@@ -378,7 +378,7 @@ class PlanFollower:
         if rest is not None:
             where = {"rest_x": float(rest[0][0]), "rest_y": float(rest[0][1])}
         return Event(
-            "WARN",
+            Level.WARN,
             "stopping",
             f"stopping: plan {plan.name}, at rest in {max(plan.duration - elapsed, 0.0):.3f} s",
             {**values, **where},
@@ -432,10 +432,10 @@ class PlanFollower:
     def _finished_event(self, plan: ExecutablePlan) -> Event:
         values = {"plan": plan.name, **self.tracking.values()}
         if not plan.stop:
-            return Event("OK", "done", f"done plan {plan.name}", values)
+            return Event(Level.OK, "done", f"done plan {plan.name}", values)
         x, y, heading = (float(v) for v in self.state.pose)
         return Event(
-            "OK",
+            Level.OK,
             "stopped",
             f"stopped: plan {plan.name}, at rest at x={x:.3f} y={y:.3f} heading={heading:.4f}",
             {**values, "x": x, "y": y, "heading": heading},
@@ -467,7 +467,7 @@ class PlanFollower:
             elapsed = (self.time_ns - self.current.start_ns) / NS
             stopping = self.current.stop
             return Event(
-                "OK",
+                Level.OK,
                 "stopping" if stopping else "executing",
                 f"{'stopping: plan' if stopping else 'executing plan'} {self.current.name}",
                 {"plan": self.current.name, "elapsed_s": elapsed, **self.tracking.values()},
@@ -478,5 +478,5 @@ class PlanFollower:
         if self.last_was_stop and not self.queue:
             x, y, heading = (float(v) for v in self.state.pose)
             values.update(x=x, y=y, heading=heading)
-            return Event("OK", "stopped", f"stopped at x={x:.3f} y={y:.3f}", values)
-        return Event("OK", "idle", "idle", values)
+            return Event(Level.OK, "stopped", f"stopped at x={x:.3f} y={y:.3f}", values)
+        return Event(Level.OK, "idle", "idle", values)

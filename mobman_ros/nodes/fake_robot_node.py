@@ -28,12 +28,13 @@ from visualization_msgs.msg import MarkerArray
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.execution import Event, ExecutablePlan, PathReference, PlanFollower
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
 from mobman_ros.nodes.qos import EVENTS, LATCHED, LATCHED_IN, STATE
+from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.levels import Level
 
 NODE_NAME = sn.FAKE_ROBOT_NODE
 STATUS_NAME = sn.ROBOT_EXECUTION  # published as "<fully qualified node name>: execution"
@@ -137,14 +138,12 @@ class FakeRobotNode(Node):
             value = convert()
         except PlanningInputError as exc:
             if kind in ("arm", "wheels"):
-                self._emit(Event("ERROR", "refused", f"refused plan {name}: {exc}", {"plan": name}))
+                refused = f"refused plan {name}: {exc}"
+                self._emit(Event(Level.ERROR, "refused", refused, {"plan": name}))
                 self._parts.setdefault(stamp, {})["refused"] = True
             else:
-                self._emit(
-                    Event(
-                        "WARN", "reference", f"plan {name}: {kind} ignored: {exc}", {"plan": name}
-                    )
-                )
+                ignored = f"plan {name}: {kind} ignored: {exc}"
+                self._emit(Event(Level.WARN, "reference", ignored, {"plan": name}))
             return
         parts = self._parts.setdefault(stamp, {})
         parts[kind] = value
@@ -164,7 +163,8 @@ class FakeRobotNode(Node):
             try:
                 self._follower.offer(plan, self._now_ns())
             except PlanningInputError as exc:
-                self._emit(Event("ERROR", "refused", f"refused plan {name}: {exc}", {"plan": name}))
+                refused = f"refused plan {name}: {exc}"
+                self._emit(Event(Level.ERROR, "refused", refused, {"plan": name}))
             self._flush_events()
         for old in list(self._parts)[:-KEEP_STAMPS]:  # the first received go first
             del self._parts[old]

@@ -45,7 +45,6 @@ from visualization_msgs.msg import MarkerArray
 
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.obstacle_store import ObstacleStore
@@ -67,9 +66,11 @@ from mobman_ros.nodes.safety_parameters import safety_specs
 from mobman_ros.nodes.start_choice import PathRequest
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
 from mobman_ros.nodes.worker import LatestRequestWorker, Request
+from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.levels import Level
 
 NODE_NAME = sn.PLANNER_NODE
-# Published as "<fully qualified node name>: <topic>" (mobman_ros/nodes/status_names.py).
+# Published as "<fully qualified node name>: <topic>" (mobman_ros/protocol/names.py).
 STATUS_PLANNING = sn.PLANNER_PLANNING
 STATUS_INPUTS = sn.PLANNER_INPUTS
 STATUS_ROBOT_STATE = sn.PLANNER_ROBOT_STATE
@@ -180,7 +181,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
         try:
             waypoints, times = cv.path_waypoints(msg, self._settings.frame_id)
         except PlanningInputError as exc:
-            self._report(STATUS_INPUTS, "ERROR", f"ee_path refused: {exc}", {})
+            self._report(STATUS_INPUTS, Level.ERROR, f"ee_path refused: {exc}", {})
             return
         request = PathRequest(waypoints, times)
         with self._lock:
@@ -199,7 +200,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
                 return
             self._report(
                 STATUS_INPUTS,
-                "ERROR",
+                Level.ERROR,
                 f"obstacle refused (not stored): {exc}",
                 {"id": msg.polygon.id},
             )
@@ -215,7 +216,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
             count = len(self._obstacles.polygons())
             path, replan = self._last_path, self._settings.replan_on_obstacles
         self._watch_obstacles(replan and path is not None)  # first: a stop may be due
-        self._report(STATUS_INPUTS, "OK", f"{what}; {count} obstacle(s)", {"obstacles": count})
+        self._report(STATUS_INPUTS, Level.OK, f"{what}; {count} obstacle(s)", {"obstacles": count})
         self._publish_markers(self._timeline.last)
 
     def _on_odom(self, msg: Odometry) -> None:
@@ -240,7 +241,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
             return
         self._state_error_at = now
         message = f"robot state not used (plans start from the start parameters): {reason}"
-        self._report(STATUS_ROBOT_STATE, "ERROR", message, {})
+        self._report(STATUS_ROBOT_STATE, Level.ERROR, message, {})
         self.get_logger().error(message)
 
     def _robot_heard(self) -> None:
@@ -253,7 +254,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
         if state is not None:
             self._report(
                 STATUS_INPUTS,
-                "OK",
+                Level.OK,
                 "robot state heard: plans from rest start from it",
                 {"x": float(state[0][0]), "y": float(state[0][1]), "heading": float(state[0][2])},
             )
@@ -289,7 +290,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
         if dropped is not None:
             self._report(
                 STATUS_PLANNING,
-                "WARN",
+                Level.WARN,
                 f"request {dropped.id} superseded by request {request.id} before it started",
                 {"request": dropped.id, "by": request.id},
             )
@@ -320,7 +321,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
             values.update(robot_x=float(pose[0]), robot_y=float(pose[1]))
             values.update(robot_heading=float(pose[2]))
         name = STATUS_STATE.full_name(self._fqn)
-        publish_status(self._diag_pub, now, name, "OK", message, values, self._fqn)
+        publish_status(self._diag_pub, now, name, Level.OK, message, values, self._fqn)
 
     def _publish_markers(self, record: PublishedPlan | None) -> None:
         with self._lock:
@@ -337,12 +338,12 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
             self._marker_ids = {(m.ns, m.id) for m in markers}
             self._marker_pub.publish(MarkerArray(markers=stale + markers))
 
-    def _report(self, status: sn.StatusName, level: str, message: str, values: dict) -> None:
+    def _report(self, status: sn.StatusName, level: Level, message: str, values: dict) -> None:
         if self._closed:  # (no lock: callbacks must not queue behind each other's publish)
             return
         name = status.full_name(self._fqn)
         publish_status(self._diag_pub, self._now_ns(), name, level, message, values, self._fqn)
-        if level == "OK" and status == STATUS_PLANNING and ": generation" in message:
+        if level == Level.OK and status == STATUS_PLANNING and ": generation" in message:
             return  # progress goes to /diagnostics only
         log_line(self.get_logger(), level, message)
 

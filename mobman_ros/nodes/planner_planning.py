@@ -19,7 +19,6 @@ from mobman_ros.core import kernels
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.planner import PlanResult, plan_scenario
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.parameters import PlannerSettings
 from mobman_ros.nodes.progress import ProgressProblem, outcome_values, progress_reporter
 from mobman_ros.nodes.start_choice import (
@@ -31,6 +30,8 @@ from mobman_ros.nodes.start_choice import (
 )
 from mobman_ros.nodes.timeline import NS, PublishedPlan
 from mobman_ros.nodes.worker import Request
+from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.levels import Level
 
 STATUS_PLANNING = sn.PLANNER_PLANNING
 STATUS_INPUTS = sn.PLANNER_INPUTS
@@ -58,7 +59,7 @@ class PlannerPlanning:
             if start.handover_ns is not None:
                 deadline = start.handover_ns - int(settings.start_lead * NS)
             progress = progress_reporter(
-                request.id, problem, lambda m, v: self._report(STATUS_PLANNING, "OK", m, v)
+                request.id, problem, lambda m, v: self._report(STATUS_PLANNING, Level.OK, m, v)
             )
 
             def stop(deadline: int | None = deadline) -> bool:
@@ -77,7 +78,7 @@ class PlannerPlanning:
             if late:
                 self._report(
                     STATUS_PLANNING,
-                    "WARN",
+                    Level.WARN,
                     f"request {request.id}: planning took {result.wall_time_s:.2f} s, too long for "
                     f"a handover {delay:g} s ahead (start_lead {settings.start_lead:g} s); "
                     + ("retrying with a later handover" if attempt + 1 < attempts else "giving up"),
@@ -112,7 +113,7 @@ class PlannerPlanning:
         if stale:
             self._report(
                 STATUS_INPUTS,
-                "WARN",
+                Level.WARN,
                 f"robot state older than state_timeout ({settings.state_timeout} s): planning "
                 "from the start parameters",
                 {},
@@ -144,7 +145,7 @@ class PlannerPlanning:
         name = cv.stamp_text(stamp)
         self._report(
             STATUS_PLANNING,
-            "OK",
+            Level.OK,
             f"request {request.id}: plan {name} published ({start.kind})",
             {
                 "request": request.id,
@@ -164,7 +165,7 @@ class PlannerPlanning:
     def _fail(self, request: Request, reason: str) -> None:
         self._report(
             STATUS_PLANNING,
-            "ERROR",
+            Level.ERROR,
             f"request {request.id} failed: {reason}",
             {"request": request.id, "source": request.source},
         )
@@ -174,7 +175,7 @@ class PlannerPlanning:
         reason = self._worker.stop_reason(request.id)
         self._report(
             STATUS_PLANNING,
-            "WARN",
+            Level.WARN,
             f"request {request.id} {reason}",
             {"request": request.id, "source": request.source},
         )

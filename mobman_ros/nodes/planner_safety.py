@@ -18,12 +18,13 @@ from std_srvs.srv import Trigger
 
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.safety import Action, SafetyMonitor, StopRecord, Verdict
 from mobman_ros.nodes.safety_parameters import safety_settings
 from mobman_ros.nodes.start_choice import PathRequest
 from mobman_ros.nodes.timeline import NS, PublishedPlan
 from mobman_ros.nodes.worker import Request
+from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.levels import Level
 
 SAFETY_PERIOD_S = 0.02  # how often a pending detour's deadline is checked
 # A stop plan must be out this long before its stamp, else it is made again with twice the
@@ -83,7 +84,7 @@ class PlannerSafety:
                 self._detour = None
             verdict = Verdict(
                 Action.DETOUR,
-                "OK",
+                Level.OK,
                 f"detour: plan {cv.stamp_text(record.stamp_ns)} (request {request.id}) takes "
                 "over, collision-free (swept)",
             )
@@ -112,7 +113,7 @@ class PlannerSafety:
         stop = pending[1].stop
         verdict = Verdict(
             Action.STOP,
-            "WARN",
+            Level.WARN,
             f"stop: {why}; the stop plan {cv.stamp_text(stop.stamp_ns)} queued with the "
             f"detour decision runs: at rest at {cv.stamp_text(stop.rest_ns)}",
             pending[1].contact_ns,
@@ -168,7 +169,7 @@ class PlannerSafety:
             f"{(stop.rest_ns - now) / NS:.3f} s (at {cv.stamp_text(stop.rest_ns)}) at "
             f"x={x:.3f} y={y:.3f} heading={heading:.4f}"
         )
-        verdict = Verdict(Action.STOP, "WARN", f"stop: requested by ~/stop; {response.message}")
+        verdict = Verdict(Action.STOP, Level.WARN, f"stop: requested by ~/stop; {response.message}")
         self._report_verdict(verdict, now, stop)
         return response
 

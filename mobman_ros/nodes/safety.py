@@ -30,6 +30,7 @@ from mobman_ros.core.stopping import hold_plan, stop_plan
 from mobman_ros.core.sweep import first_contact
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
+from mobman_ros.protocol.levels import Level
 
 # Waypoints of a detour's path (the rest of the running plan's end-effector path).
 DETOUR_WAYPOINTS = 20
@@ -94,7 +95,7 @@ class Verdict:
     ``detour_deadline_ns`` by when a detour must be out to replace it (DETOUR)."""
 
     action: Action
-    level: str
+    level: Level
     reason: str
     contact_ns: int | None = None
     stop: StopRecord | None = None
@@ -208,7 +209,7 @@ class SafetyMonitor:
         if contact is None:
             return Verdict(
                 Action.KEEP_GOING,
-                "OK",
+                Level.OK,
                 "keep going: the change does not touch the rest of the running plan "
                 f"(swept footprint, margin {self.settings.margin:g} m)",
             )
@@ -223,7 +224,7 @@ class SafetyMonitor:
                 fallback = self.stop_at(timeline, handover_ns + 1)
                 return Verdict(
                     Action.DETOUR,
-                    "WARN",
+                    Level.WARN,
                     f"detour: the running plan meets an obstacle in {ahead:.2f} s; planning a "
                     f"detour from the handover in {(handover_ns - now_ns) / NS:.2f} s (until "
                     "one takes over, a stop plan from the handover is queued on the robot)",
@@ -261,7 +262,7 @@ class SafetyMonitor:
                 bounds = "" if fraction is None else " with all of the torque bounds"
                 return Verdict(
                     Action.STOP,
-                    "WARN",
+                    Level.WARN,
                     f"stop{bounds}: {why} before the obstacle{ahead}; at rest in "
                     f"{(stop.rest_ns - now_ns) / NS:.2f} s, clear of it",
                     contact,
@@ -271,7 +272,7 @@ class SafetyMonitor:
         fastest = self.stop_at(timeline, tries[-1][0], torque_fraction=1.0)
         return Verdict(
             Action.EMERGENCY_STOP,
-            "ERROR",
+            Level.ERROR,
             f"emergency stop: {why}, and even the fastest stop cannot avoid the "
             f"obstacle{ahead}; stopping at once, at rest in "
             f"{(fastest.rest_ns - now_ns) / NS:.2f} s",
@@ -286,12 +287,12 @@ class SafetyMonitor:
         """A replan failed while a plan may run: keep it (WARN) when the rest is clear,
         else stop."""
         if not timeline.busy(now_ns):
-            return Verdict(Action.IDLE, "OK", "no plan running")
+            return Verdict(Action.IDLE, Level.OK, "no plan running")
         contact = self.contact(timeline, obstacles, now_ns)
         if contact is None:
             return Verdict(
                 Action.KEEP_GOING,
-                "WARN",
+                Level.WARN,
                 f"keep going: the replan failed ({reason}); the running plan is collision-free",
             )
         return self.stop_before(timeline, obstacles, now_ns, contact, "the replan failed")
@@ -316,13 +317,13 @@ class SafetyMonitor:
             if bool(on_robot):
                 return Verdict(
                     Action.IDLE,
-                    "ERROR",
+                    Level.ERROR,
                     f"an obstacle touches the robot at rest at ({q[0]:.3f}, {q[1]:.3f}); it "
                     "stays at rest (no plan runs)",
                 )
         return Verdict(
             Action.IDLE,
-            "OK",
+            Level.OK,
             "no plan running: the obstacles apply to the next plan; a finished path is not "
             "planned again",
         )

@@ -1,9 +1,8 @@
 """The ``/diagnostics`` statuses of a bag as records, and the values the review reads in them.
 
-The keys and states are those of ``mobman_ros.nodes.planner_node`` and ``fake_robot_node``;
-status names come from ``mobman_ros.nodes.status_names`` and match by suffix (any
-namespace). Values are text: :func:`number`, :func:`integer` and :func:`number_list` read
-them.
+The keys, states and levels are the protocol's (``mobman_ros.protocol``); status names
+match by suffix (any namespace). Values are text: :func:`number`, :func:`integer` and
+:func:`number_list` read them.
 """
 
 from __future__ import annotations
@@ -15,53 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mobman_ros.protocol.levels import Level
 from mobman_ros.review.bag_reader import BagContents
 from mobman_ros.review.stamps import message_time_ns
 from mobman_ros.review.topics import TOPIC_DIAGNOSTICS
-
-# planner progress (one per generation, throttled to 10 Hz) and outcome values
-KEY_SHIFT = "shift_s"  # fake robot: how far behind its stamps a plan runs, s
-KEY_REQUEST = "request"
-KEY_SOURCE = "source"
-KEY_GENERATION = "generation"
-KEY_BEST_COST = "best_cost"
-KEY_MEAN_COST = "mean_cost"
-KEY_BEST_SO_FAR = "best_so_far"
-KEY_TOTAL_TORQUE = "total_torque"
-KEY_MANIPULABILITY = "manipulability_sum"
-KEY_EVALUATIONS = "evaluations"
-KEY_ELAPSED = "elapsed_s"
-KEY_PLAN = "plan"  # outcome: the published plan's stamp text
-KEY_COST = "cost"
-KEY_GENERATIONS = "generations"
-KEY_WALL_TIME = "wall_time_s"
-KEY_DURATION = "duration_s"
-KEY_BY = "by"  # superseded by request / preempted by plan
-KEY_ATTEMPT = "attempt"  # handover missed, retried
-# optional outcome keys the review uses when the planner provides them
-KEY_VIA_POINTS = "via_points"  # N, for the via-point manipulability from samples
-KEY_HISTORY_BEST = "history_best_cost"  # every generation's best cost, "[c0, c1, ...]"
-KEY_HISTORY_MEAN = "history_mean_cost"
-KEY_HISTORY_BEST_SO_FAR = "history_best_so_far"
-# fake robot execution values
-KEY_STATE = "state"
-KEY_EE_MAX = "ee_error_max_m"
-KEY_EE_RMS = "ee_error_rms_m"
-KEY_SLIP = "slip_max_m_s"
-ROBOT_STATES = (
-    "queued",
-    "executing",
-    "done",
-    "preempted",
-    "refused",
-    "idle",
-    "reference",
-    "stopping",
-    "stopped",  # a stop plan (msg_docs/safety.md): executing, done
-)
-FINAL_STATES = ("done", "preempted", "stopped")
-
-LEVEL_NAMES = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 
 
 @dataclass
@@ -83,10 +39,11 @@ def statuses(contents: BagContents) -> list[Status]:
         t = message_time_ns(message)
         for s in message.msg.status:
             level = s.level if isinstance(s.level, int) else int.from_bytes(s.level, "little")
+            name = Level(level).name if Level.OK <= level <= Level.STALE else str(level)
             out.append(
                 Status(
                     t,
-                    LEVEL_NAMES.get(level, str(level)),
+                    name,
                     s.name,
                     s.hardware_id,
                     s.message,

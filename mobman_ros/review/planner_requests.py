@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mobman_ros.nodes import status_names as sn
-from mobman_ros.review.diagnostics import (
+from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.keys import (
     KEY_ATTEMPT,
     KEY_BEST_COST,
     KEY_BEST_SO_FAR,
@@ -29,11 +29,8 @@ from mobman_ros.review.diagnostics import (
     KEY_SOURCE,
     KEY_TOTAL_TORQUE,
     KEY_WALL_TIME,
-    Status,
-    integer,
-    number,
-    number_list,
 )
+from mobman_ros.review.diagnostics import Status, integer, number, number_list
 from mobman_ros.review.stamps import NS
 
 # the figures of one generation in a progress status

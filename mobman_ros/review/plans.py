@@ -18,8 +18,9 @@ import numpy as np
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.protocol.keys import KEY_DURATION
 from mobman_ros.review.bag_reader import BagContents, BagMessage
-from mobman_ros.review.diagnostics import KEY_DURATION, number
+from mobman_ros.review.diagnostics import number
 from mobman_ros.review.planner_requests import PlanRequest
 from mobman_ros.review.robot_events import RobotEvent
 from mobman_ros.review.stamps import NS, plan_stamp, stamp_ns

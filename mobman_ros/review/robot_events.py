@@ -7,15 +7,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from mobman_ros.nodes import status_names as sn
-from mobman_ros.review.diagnostics import (
-    FINAL_STATES,
-    KEY_EE_MAX,
-    KEY_PLAN,
-    KEY_STATE,
-    ROBOT_STATES,
-    Status,
-)
+from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.keys import FINAL_STATES, KEY_EE_MAX, KEY_PLAN, KEY_STATE, ROBOT_STATES
+from mobman_ros.review.diagnostics import Status
 
 
 @dataclass

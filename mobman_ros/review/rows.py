@@ -6,8 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mobman_ros.review.assembly import Review
-from mobman_ros.review.diagnostics import (
+from mobman_ros.protocol.keys import (
     KEY_COST,
     KEY_EE_MAX,
     KEY_EE_RMS,
@@ -16,9 +15,9 @@ from mobman_ros.review.diagnostics import (
     KEY_SLIP,
     KEY_TOTAL_TORQUE,
     KEY_VIA_POINTS,
-    integer,
-    number,
 )
+from mobman_ros.review.assembly import Review
+from mobman_ros.review.diagnostics import integer, number
 from mobman_ros.review.plan_metrics import (
     mean_manipulability,
     total_torque,

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mobman_ros.core.schedule import supersede
-from mobman_ros.review.diagnostics import FINAL_STATES, KEY_SHIFT
+from mobman_ros.protocol.keys import FINAL_STATES, KEY_SHIFT
 from mobman_ros.review.plans import RecordedPlan
 from mobman_ros.review.robot_events import RobotEvent, final_robot_values
 from mobman_ros.review.stamps import NS

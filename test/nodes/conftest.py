@@ -23,7 +23,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 from support.probe import LATCHED_IN, GraphProbe
 from support.processes import NodeProcess, node_environment
 

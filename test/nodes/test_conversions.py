@@ -18,6 +18,7 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.protocol.levels import Level
 
 STAMP = 1_700_000_123_456_789_012
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
@@ -305,7 +306,7 @@ def test_ee_pose_is_forward_kinematics_with_x_along_the_forearm():
 
 
 def test_diagnostic_values_are_text():
-    status = cv.diagnostic_status("x: y", "ERROR", "bad", {"a": 1.23456789, "b": 3, "c": "s"})
+    status = cv.diagnostic_status("x: y", Level.ERROR, "bad", {"a": 1.23456789, "b": 3, "c": "s"})
     assert status.level == status.ERROR
     assert cv.status_values(status) == {"a": "1.23457", "b": "3", "c": "s"}
 
@@ -345,7 +346,7 @@ def test_restamping_moves_the_path_poses_with_the_plan(paper):
 def test_history_values_carry_every_generation_for_the_review():
     """The outcome status holds the whole cost history as lists the review parses back."""
     from mobman_ros.core.optimizers.base import GenerationRecord
-    from mobman_ros.review.diagnostics import KEY_HISTORY_BEST, KEY_HISTORY_MEAN
+    from mobman_ros.protocol.keys import KEY_HISTORY_BEST, KEY_HISTORY_MEAN
 
     records = [
         GenerationRecord(g, best, mean, best, 10, 50 * (g + 1), 0.01 * g)

@@ -14,6 +14,7 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.execution import ExecutablePlan, PlanFollower, drive_arc
+from mobman_ros.protocol.levels import Level
 
 NS = 1_000_000_000
 T0 = 1_700_000_000 * NS
@@ -125,7 +126,7 @@ def test_a_late_plan_from_rest_starts_on_arrival_behind_its_stamps(paper):
     follower = PlanFollower(scenario.robot, plan.q[0], T0 + late - TICK // 2)
     follower.offer(executable(plan, scenario.robot, T0), T0 + late)
     queued = follower.events[-1]
-    assert queued.level == "WARN" and "1.500 s after its stamp" in queued.message
+    assert queued.level == Level.WARN and "1.500 s after its stamp" in queued.message
     assert queued.values["shift_s"] == pytest.approx(1.5)
     run(follower, T0 + late + int(plan.duration * NS) + NS)
     executing = next(e for e in follower.events if e.state == "executing")

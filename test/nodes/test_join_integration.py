@@ -20,7 +20,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 
 pytestmark = pytest.mark.integration
 

@@ -18,8 +18,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Path as PathMsg
 
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.qos import LATCHED
+from mobman_ros.protocol import names as sn
 from support.probe import LATCHED_IN
 
 from .conftest import PLAN_TOPICS

@@ -25,8 +25,8 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.qos import LATCHED
+from mobman_ros.protocol import names as sn
 from support.probe import LATCHED_IN
 
 pytestmark = pytest.mark.integration

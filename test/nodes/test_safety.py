@@ -11,6 +11,7 @@ from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.sweep import first_contact
 from mobman_ros.nodes.safety import Action, SafetyMonitor, SafetySettings
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
+from mobman_ros.protocol.levels import Level
 
 STAMP = 1_000 * NS
 
@@ -42,7 +43,7 @@ def test_a_clear_change_keeps_going(setup):
     _, plan, timeline, monitor = setup
     far = ObstacleSet([[[20.0, 20.0], [21.0, 20.0], [21.0, 21.0]]])
     verdict = monitor.on_obstacles(timeline, far, at(1.0), at(2.0))
-    assert verdict.action is Action.KEEP_GOING and verdict.level == "OK"
+    assert verdict.action is Action.KEEP_GOING and verdict.level == Level.OK
     assert "does not touch" in verdict.reason
 
 
@@ -74,7 +75,7 @@ def test_close_ahead_stops_before_it(setup):
     obstacles = ahead(plan, 2.4)
     now = at(1.3)
     verdict = monitor.on_obstacles(timeline, obstacles, now, now + NS)
-    assert verdict.action is Action.STOP and verdict.level == "WARN"
+    assert verdict.action is Action.STOP and verdict.level == Level.WARN
     stop = verdict.stop
     assert stop.stamp_ns == now + int(monitor.settings.stop_lead * NS)
     assert stop.rest_ns < verdict.contact_ns
@@ -95,7 +96,7 @@ def test_no_detour_allowed_stops(setup):
 def test_an_obstacle_on_the_robot_is_an_emergency_stop(setup):
     _, plan, timeline, monitor = setup
     verdict = monitor.on_obstacles(timeline, ahead(plan, 2.0, 0.5), at(2.0), at(3.0))
-    assert verdict.action is Action.EMERGENCY_STOP and verdict.level == "ERROR"
+    assert verdict.action is Action.EMERGENCY_STOP and verdict.level == Level.ERROR
     assert "fastest stop cannot avoid" in verdict.reason
     assert verdict.stop is not None and np.all(verdict.stop.plan.qd[-1] == 0.0)
 
@@ -103,7 +104,7 @@ def test_an_obstacle_on_the_robot_is_an_emergency_stop(setup):
 def test_a_failed_replan_keeps_a_clear_plan_and_stops_a_blocked_one(setup):
     _, plan, timeline, monitor = setup
     clear = monitor.on_replan_failed(timeline, ObstacleSet([]), at(1.0), "no feasible motion")
-    assert clear.action is Action.KEEP_GOING and clear.level == "WARN"
+    assert clear.action is Action.KEEP_GOING and clear.level == Level.WARN
     blocked = monitor.on_replan_failed(timeline, ahead(plan, 3.0), at(1.5), "no feasible motion")
     assert blocked.action in (Action.STOP, Action.EMERGENCY_STOP)
 
@@ -111,9 +112,9 @@ def test_a_failed_replan_keeps_a_clear_plan_and_stops_a_blocked_one(setup):
 def test_at_rest_nothing_is_replanned(setup):
     _, plan, timeline, monitor = setup
     verdict = monitor.on_obstacles(timeline, ahead(plan, 1.0), at(10.0), at(11.0))
-    assert verdict.action is Action.IDLE and verdict.level == "OK"
+    assert verdict.action is Action.IDLE and verdict.level == Level.OK
     on_robot = monitor.on_obstacles(timeline, ahead(plan, plan.duration, 0.4), at(10.0), None)
-    assert on_robot.action is Action.IDLE and on_robot.level == "ERROR"
+    assert on_robot.action is Action.IDLE and on_robot.level == Level.ERROR
 
 
 def test_a_detour_is_admitted_only_when_clear_and_on_time(setup):

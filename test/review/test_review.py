@@ -33,8 +33,9 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.execution import ExecutablePlan, PlanFollower
+from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.levels import Level
 from mobman_ros.recording.bag_writer import BagWriter
 from mobman_ros.review import figures
 from mobman_ros.review.bag_reader import BagContents, BagMessage
@@ -119,9 +120,11 @@ class BagBuilder:
 
 
 def status_array(
-    stamp: int, name: str, node: str, level: str, message: str, values: dict[str, Any]
+    stamp: int, name: str, node: str, level: Level | str, message: str, values: dict[str, Any]
 ) -> Any:
-    return cv.diagnostic_array(stamp, [cv.diagnostic_status(name, level, message, values, node)])
+    level = Level[level] if isinstance(level, str) else level  # "OK" as the review reads it
+    status = cv.diagnostic_status(name, level, message, values, node)
+    return cv.diagnostic_array(stamp, [status])
 
 
 def add_plan(bag: BagBuilder, plan: Plan, stamp: int, log_ns: int) -> None:

@@ -36,7 +36,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 from support.probe import LATCHED_IN
 
 ROBOT = sn.FAKE_ROBOT_NODE

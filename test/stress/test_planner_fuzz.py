@@ -56,7 +56,7 @@ from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 from support.probe import LATCHED_IN
 
 NODE = sn.PLANNER_NODE

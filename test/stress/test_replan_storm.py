@@ -31,7 +31,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 from support.probe import LATCHED_IN
 
 NODE = sn.PLANNER_NODE

@@ -47,8 +47,8 @@ from mobman_ros.core.scenario import load_scenario
 from mobman_ros.core.sweep import first_contact, swept_step_collisions
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
-from mobman_ros.nodes import status_names as sn
 from mobman_ros.nodes.qos import LATCHED
+from mobman_ros.protocol import names as sn
 from support.probe import LATCHED_IN
 
 PLANNER, ROBOT = sn.PLANNER_NODE, sn.FAKE_ROBOT_NODE

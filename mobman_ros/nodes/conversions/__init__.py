@@ -28,7 +28,6 @@ from __future__ import annotations
 
 from mobman_ros.core.inverse_kinematics import wrap_angle  # the core's, re-exported
 from mobman_ros.nodes.conversions.diagnostics import (
-    LEVELS,
     diagnostic_array,
     diagnostic_status,
     history_values,
@@ -128,7 +127,6 @@ __all__ = [
     "odometry_pose",
     "robot_state",
     # diagnostics
-    "LEVELS",
     "diagnostic_array",
     "diagnostic_status",
     "history_values",

@@ -1,6 +1,6 @@
 """Statuses in and out (``diagnostic_msgs/DiagnosticArray``, ``DiagnosticStatus``,
 ``KeyValue`` on ``/diagnostics``). What the nodes report, and when, is
-:mod:`mobman_ros.nodes.diagnostics`; the status names are :mod:`mobman_ros.nodes.status_names`.
+:mod:`mobman_ros.nodes.diagnostics`; levels, names and keys are :mod:`mobman_ros.protocol`.
 """
 
 from __future__ import annotations
@@ -12,26 +12,20 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from mobman_ros.core.optimizers.base import GenerationRecord
 from mobman_ros.nodes.conversions.stamps import header_msg
-
-LEVELS = {
-    "OK": DiagnosticStatus.OK,
-    "WARN": DiagnosticStatus.WARN,
-    "ERROR": DiagnosticStatus.ERROR,
-    "STALE": DiagnosticStatus.STALE,
-}
+from mobman_ros.protocol.levels import Level
 
 
 def diagnostic_status(
-    name: str, level: str, message: str, values: Mapping[str, Any], hardware_id: str = ""
+    name: str, level: Level, message: str, values: Mapping[str, Any], hardware_id: str = ""
 ) -> DiagnosticStatus:
-    """A ``DiagnosticStatus``; level one of OK, WARN, ERROR, STALE; floats with 6
-    significant digits, everything else as ``str``."""
+    """A ``DiagnosticStatus`` (level as its byte); floats with 6 significant digits,
+    everything else as ``str``."""
     pairs = [
         KeyValue(key=str(k), value=f"{v:.6g}" if isinstance(v, float) else str(v))
         for k, v in values.items()
     ]
     return DiagnosticStatus(
-        level=LEVELS[level], name=name, message=message, hardware_id=hardware_id, values=pairs
+        level=bytes([level]), name=name, message=message, hardware_id=hardware_id, values=pairs
     )
 
 

@@ -1,4 +1,4 @@
-"""mobman_ros.nodes.status_names: status names carry the namespace; consumers match by suffix.
+"""mobman_ros.protocol.names: status names carry the namespace; consumers match by suffix.
 
 ROS-free: no graph, no rclpy (the module must import without it).
 """
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 
 
 @pytest.mark.parametrize(
@@ -64,7 +64,7 @@ def test_hardware_id_and_node_predicates() -> None:
 
 def test_the_module_imports_no_ros(repo_root: Path) -> None:
     probe = (
-        "import sys, mobman_ros.nodes.status_names\n"
+        "import sys, mobman_ros.protocol.names\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
         " or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))\n"
     )
@@ -97,12 +97,12 @@ def test_the_literal_scanner_sees_every_spelling() -> None:
 
 
 def test_no_other_source_spells_a_status_name(repo_root: Path) -> None:
-    """Status names live in status_names.py only: the nodes, demo, review, bench and tests
+    """Status names live in protocol/names.py only: the nodes, demo, review, bench and tests
     take them from there (STYLE.md: a protocol in one module, not in string literals)."""
     offenders = []
     for folder in ("mobman_ros", "bench", "test"):
         for path in sorted((repo_root / folder).rglob("*.py")):
-            if path.name == "status_names.py" or path == Path(__file__).resolve():
+            if path.parts[-2:] == ("protocol", "names.py") or path == Path(__file__).resolve():
                 continue
             for number, line in enumerate(path.read_text("utf-8").splitlines(), 1):
                 if STATUS_LITERAL.search(line):

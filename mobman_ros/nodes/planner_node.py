@@ -67,7 +67,9 @@ from mobman_ros.nodes.start_choice import PathRequest
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
 from mobman_ros.nodes.worker import LatestRequestWorker, Request
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.keys import KEY_OUTCOME
 from mobman_ros.protocol.levels import Level
+from mobman_ros.protocol.records import Outcome, RequestStopped
 
 NODE_NAME = sn.PLANNER_NODE
 # Published as "<fully qualified node name>: <topic>" (mobman_ros/protocol/names.py).
@@ -288,12 +290,8 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
         a replan never plans a path older than one that arrived meanwhile."""
         request, dropped = self._worker.submit(source, path)
         if dropped is not None:
-            self._report(
-                STATUS_PLANNING,
-                Level.WARN,
-                f"request {dropped.id} superseded by request {request.id} before it started",
-                {"request": dropped.id, "by": request.id},
-            )
+            reason = f"superseded by request {request.id} before it started"
+            self._report_planning(RequestStopped(dropped.id, dropped.source, reason, request.id))
         self.get_logger().info(f"request {request.id} ({source}) queued")
         return request
 
@@ -343,7 +341,7 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
             return
         name = status.full_name(self._fqn)
         publish_status(self._diag_pub, self._now_ns(), name, level, message, values, self._fqn)
-        if level == Level.OK and status == STATUS_PLANNING and ": generation" in message:
+        if status == STATUS_PLANNING and values.get(KEY_OUTCOME) == Outcome.PROGRESS:
             return  # progress goes to /diagnostics only
         log_line(self.get_logger(), level, message)
 

@@ -20,7 +20,7 @@ from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.planner import PlanResult, plan_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.parameters import PlannerSettings
-from mobman_ros.nodes.progress import ProgressProblem, outcome_values, progress_reporter
+from mobman_ros.nodes.progress import ProgressProblem, progress_reporter, published_record
 from mobman_ros.nodes.start_choice import (
     START_PARAMETERS,
     PathRequest,
@@ -32,6 +32,7 @@ from mobman_ros.nodes.timeline import NS, PublishedPlan
 from mobman_ros.nodes.worker import Request
 from mobman_ros.protocol import names as sn
 from mobman_ros.protocol.levels import Level
+from mobman_ros.protocol.records import Record, RequestFailed, RequestStopped
 
 STATUS_PLANNING = sn.PLANNER_PLANNING
 STATUS_INPUTS = sn.PLANNER_INPUTS
@@ -58,9 +59,7 @@ class PlannerPlanning:
             deadline = None
             if start.handover_ns is not None:
                 deadline = start.handover_ns - int(settings.start_lead * NS)
-            progress = progress_reporter(
-                request.id, problem, lambda m, v: self._report(STATUS_PLANNING, Level.OK, m, v)
-            )
+            progress = progress_reporter(request.id, problem, self._report_planning)
 
             def stop(deadline: int | None = deadline) -> bool:
                 return should_stop() or (deadline is not None and self._now_ns() > deadline)
@@ -143,18 +142,18 @@ class PlannerPlanning:
         self._publish_markers(record)
         metrics = plan.metrics
         name = cv.stamp_text(stamp)
-        self._report(
-            STATUS_PLANNING,
-            Level.OK,
-            f"request {request.id}: plan {name} published ({start.kind})",
-            {
-                "request": request.id,
-                "source": request.source,
-                "plan": name,
-                "start": start.kind,
-                "starts_in_s": (stamp - self._now_ns()) / NS,
-                **outcome_values(result, len(start.scenario.obstacles), start.scenario.via_points),
-            },
+        scenario = start.scenario
+        starts_in_s = (stamp - self._now_ns()) / NS
+        self._report_planning(
+            published_record(
+                request,
+                name,
+                start.kind,
+                starts_in_s,
+                result,
+                len(scenario.obstacles),
+                scenario.via_points,
+            )
         )
         self.get_logger().info(
             f"request {request.id}: plan {name} ({start.kind}), total torque "
@@ -163,22 +162,16 @@ class PlannerPlanning:
         )
 
     def _fail(self, request: Request, reason: str) -> None:
-        self._report(
-            STATUS_PLANNING,
-            Level.ERROR,
-            f"request {request.id} failed: {reason}",
-            {"request": request.id, "source": request.source},
-        )
+        self._report_planning(RequestFailed(request.id, request.source, reason))
         self._replan_failed(request, reason)
 
     def _stopped(self, request: Request) -> None:
         reason = self._worker.stop_reason(request.id)
-        self._report(
-            STATUS_PLANNING,
-            Level.WARN,
-            f"request {request.id} {reason}",
-            {"request": request.id, "source": request.source},
-        )
+        self._report_planning(RequestStopped(request.id, request.source, reason))
+
+    def _report_planning(self, record: Record) -> None:
+        """One ``planning`` status: the record's level, message and values."""
+        self._report(STATUS_PLANNING, record.LEVEL, record.message, record.to_values())
 
     def _on_worker_error(self, request: Request, exc: BaseException) -> None:
         self.get_logger().error(f"request {request.id}: internal error {exc!r}")

@@ -8,13 +8,13 @@ match by suffix (any namespace). Values are text: :func:`number`, :func:`integer
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from mobman_ros.protocol.levels import Level
+from mobman_ros.protocol.records import ProtocolError, parse_list
 from mobman_ros.review.bag_reader import BagContents
 from mobman_ros.review.stamps import message_time_ns
 from mobman_ros.review.topics import TOPIC_DIAGNOSTICS
@@ -71,11 +71,11 @@ def integer(values: Mapping[str, str], key: str) -> int | None:
 
 
 def number_list(text: str | None) -> np.ndarray | None:
-    """``"[1.5, 2, nan]"`` (or comma/space separated) as floats; None/'null' are nan."""
+    """``"[1.5, 2, nan]"`` (or comma/space separated) as floats; None/'null' are nan; None
+    when absent or not a list of numbers."""
     if text is None:
         return None
-    items = [s for s in re.split(r"[\s,]+", text.strip().strip("[]()")) if s]
     try:
-        return np.array([math.nan if s in {"None", "null"} else float(s) for s in items])
-    except ValueError:
+        return np.array(parse_list(text), dtype=float)
+    except ProtocolError:
         return None

@@ -1,5 +1,5 @@
 """The planner's requests as it reported them in ``/diagnostics``: source, progress per
-generation, outcome and the outcome's figures (``mobman_ros.nodes.planner_node``)."""
+generation, outcome and the outcome's figures (``mobman_ros.protocol.records``)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,10 @@ import numpy as np
 
 from mobman_ros.protocol import names as sn
 from mobman_ros.protocol.keys import (
-    KEY_ATTEMPT,
     KEY_BEST_COST,
     KEY_BEST_SO_FAR,
-    KEY_BY,
     KEY_ELAPSED,
     KEY_EVALUATIONS,
-    KEY_GENERATION,
     KEY_GENERATIONS,
     KEY_HISTORY_BEST,
     KEY_HISTORY_BEST_SO_FAR,
@@ -25,10 +22,17 @@ from mobman_ros.protocol.keys import (
     KEY_MANIPULABILITY,
     KEY_MEAN_COST,
     KEY_PLAN,
-    KEY_REQUEST,
-    KEY_SOURCE,
     KEY_TOTAL_TORQUE,
     KEY_WALL_TIME,
+)
+from mobman_ros.protocol.records import (
+    GenerationProgress,
+    Outcome,
+    ProtocolError,
+    Record,
+    RequestFailed,
+    RequestStopped,
+    planning_record,
 )
 from mobman_ros.review.diagnostics import Status, integer, number, number_list
 from mobman_ros.review.stamps import NS
@@ -113,35 +117,34 @@ class PlanRequest:
 
 
 def plan_requests(all_statuses: Sequence[Status]) -> list[PlanRequest]:
-    """The planner's requests, by id, from its planning statuses."""
+    """The planner's requests, by id, from its planning statuses (read as
+    :mod:`mobman_ros.protocol.records` by their ``outcome`` value; a status without one, a
+    handover retry, or with values that make no record, is skipped)."""
     requests: dict[int, PlanRequest] = {}
     for status in all_statuses:
         if not _is_planner(status):
             continue
-        request_id = integer(status.values, KEY_REQUEST)
-        if request_id is None:
+        try:
+            record = planning_record(status.values)
+        except ProtocolError:
             continue
-        elapsed = number(status.values, KEY_ELAPSED)
-        request = requests.get(request_id)
+        if record is None:
+            continue
+        request = requests.get(record.request)
         if request is None:  # planning began elapsed_s before its first status
             started = status.time_ns
-            if elapsed is not None and math.isfinite(elapsed):
-                started -= int(elapsed * NS)
-            request = requests[request_id] = PlanRequest(request_id, status.time_ns, started)
-        if KEY_SOURCE in status.values:
-            request.source = status.values[KEY_SOURCE]
-        generation = integer(status.values, KEY_GENERATION)
-        if generation is not None and status.level == "OK" and KEY_PLAN not in status.values:
-            figures = {k: _or_nan(number(status.values, k)) for k in PROGRESS_KEYS}
-            request.progress.append({"generation": generation, **figures})
+            if isinstance(record, GenerationProgress) and math.isfinite(record.elapsed_s):
+                started -= int(record.elapsed_s * NS)
+            request = PlanRequest(record.request, status.time_ns, started)
+            requests[record.request] = request
+        request.source = getattr(record, "source", request.source)
+        if isinstance(record, GenerationProgress):
+            figures = {k: float(getattr(record, k)) for k in PROGRESS_KEYS}
+            request.progress.append({"generation": record.generation, **figures})
             continue
-        outcome = _outcome(status, request_id)
-        if outcome is not None:
-            request.outcome, request.outcome_ns = outcome, status.time_ns
+        request.outcome, request.outcome_ns = _outcome(record), status.time_ns
+        if not (isinstance(record, RequestStopped) and record.by is not None):
             request.values = dict(status.values)
-        elif KEY_BY in status.values and status.level == "WARN":
-            request.outcome = f"superseded by request {status.values[KEY_BY]}"
-            request.outcome_ns = status.time_ns
     for request in requests.values():
         history = request.history()
         count = integer(request.values, KEY_GENERATIONS)
@@ -158,18 +161,12 @@ def _is_planner(status: Status) -> bool:
     )
 
 
-def _or_nan(value: float | None) -> float:
-    return math.nan if value is None else value
-
-
-def _outcome(status: Status, request_id: int) -> str | None:
-    """The final word on a request, or None for a progress or retry status."""
-    if status.level == "OK" and KEY_PLAN in status.values:
-        return "published"
-    if status.level == "ERROR":
-        reason = status.message.split("failed:", 1)[-1].strip()
-        return f"failed: {reason}"
-    if status.level == "WARN" and KEY_BY not in status.values and KEY_ATTEMPT not in status.values:
-        reason = status.message.removeprefix(f"request {request_id}").strip()
-        return f"stopped: {reason}" if reason else "stopped"
-    return None
+def _outcome(record: Record) -> str:
+    """The final word on a request, as the review prints it."""
+    if isinstance(record, RequestFailed):
+        return f"failed: {record.reason}"
+    if isinstance(record, RequestStopped):
+        if record.by is not None:
+            return f"superseded by request {record.by}"
+        return f"stopped: {record.reason}"
+    return Outcome.PUBLISHED.value

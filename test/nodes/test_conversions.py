@@ -341,18 +341,3 @@ def test_restamping_moves_the_path_poses_with_the_plan(paper):
         assert cv.time_ns(msg.header.stamp) == STAMP
     expected = cv.planned_path_msg(plan, STAMP, "map")
     assert [p.header.stamp for p in path.poses] == [p.header.stamp for p in expected.poses]
-
-
-def test_history_values_carry_every_generation_for_the_review():
-    """The outcome status holds the whole cost history as lists the review parses back."""
-    from mobman_ros.core.optimizers.base import GenerationRecord
-    from mobman_ros.protocol.keys import KEY_HISTORY_BEST, KEY_HISTORY_MEAN
-
-    records = [
-        GenerationRecord(g, best, mean, best, 10, 50 * (g + 1), 0.01 * g)
-        for g, (best, mean) in enumerate([(5.0, 9.0), (float("nan"), float("nan")), (3.25, 4.5)])
-    ]
-    values = cv.history_values(records)
-    assert values[KEY_HISTORY_BEST] == "[5, nan, 3.25]"
-    assert values[KEY_HISTORY_MEAN] == "[9, nan, 4.5]"
-    assert values["history_best_so_far"] == "[5, nan, 3.25]"

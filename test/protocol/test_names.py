@@ -1,6 +1,6 @@
 """mobman_ros.protocol.names: status names carry the namespace; consumers match by suffix.
 
-ROS-free: no graph, no rclpy (the module must import without it).
+ROS-free: no graph, no rclpy (the protocol package must import without it).
 """
 
 from __future__ import annotations
@@ -62,9 +62,10 @@ def test_hardware_id_and_node_predicates() -> None:
     assert sn.is_robot("/r/mobman_fake_robot: execution", "/r")
 
 
-def test_the_module_imports_no_ros(repo_root: Path) -> None:
+def test_the_protocol_imports_no_ros(repo_root: Path) -> None:
     probe = (
-        "import sys, mobman_ros.protocol.names\n"
+        "import sys, mobman_ros.protocol.names, mobman_ros.protocol.keys\n"
+        "import mobman_ros.protocol.levels, mobman_ros.protocol.records\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
         " or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))\n"
     )

@@ -36,6 +36,14 @@ from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.execution import ExecutablePlan, PlanFollower
 from mobman_ros.protocol import names as sn
 from mobman_ros.protocol.levels import Level
+from mobman_ros.protocol.records import (
+    GenerationProgress,
+    PlanPublished,
+    Record,
+    RequestFailed,
+    RequestStopped,
+    text_values,
+)
 from mobman_ros.recording.bag_writer import BagWriter
 from mobman_ros.review import figures
 from mobman_ros.review.bag_reader import BagContents, BagMessage
@@ -146,47 +154,37 @@ def add_planner_statuses(
     every: int,
     outcome: dict[str, Any],
 ) -> None:
-    """Progress statuses (every ``every``-th generation, as the 10 Hz throttle would) with
-    planner_node's keys, then the outcome."""
+    """Progress statuses (every ``every``-th generation, as the 10 Hz throttle would) as
+    the planner writes them (protocol records), then the outcome."""
     for k, record in enumerate(history):
         if k % every:
             continue
         t = start_ns + (k + 1) * 10_000_000
-        bag.add(
-            t,
-            "/diagnostics",
-            status_array(
-                t,
-                PLANNER_STATUS,
-                PLANNER_NODE,
-                "OK",
-                f"request {request}: generation {k}",
-                {
-                    "request": request,
-                    "generation": record["generation"],
-                    "best_cost": record["best_cost"],
-                    "mean_cost": record["mean_cost"],
-                    "best_so_far": record["best_so_far"],
-                    "total_torque": 1.0,
-                    "manipulability_sum": 1.0,
-                    "valid": 12,
-                    "evaluations": record["evaluations"],
-                    "elapsed_s": (k + 1) * 0.01,
-                },
-            ),
+        progress = GenerationProgress(
+            request=request,
+            generation=record["generation"],
+            best_cost=record["best_cost"],
+            mean_cost=record["mean_cost"],
+            best_so_far=record["best_so_far"],
+            total_torque=1.0,
+            manipulability_sum=1.0,
+            valid=12,
+            evaluations=record["evaluations"],
+            elapsed_s=(k + 1) * 0.01,
         )
+        bag.add(t, "/diagnostics", planning_status(t, progress))
     t = start_ns + (len(history) + 1) * 10_000_000
-    level = "ERROR" if "reason" in outcome else "OK"
-    message = (
-        f"request {request} failed: {outcome['reason']}"
-        if level == "ERROR"
-        else f"request {request}: plan {outcome['plan']} published (robot state)"
-    )
-    values = {"request": request, "source": source}
-    values.update({k: v for k, v in outcome.items() if k != "reason"})
-    bag.add(
-        t, "/diagnostics", status_array(t, PLANNER_STATUS, PLANNER_NODE, level, message, values)
-    )
+    if "reason" in outcome:
+        final: Record = RequestFailed(request, source, outcome["reason"])
+    else:
+        final = PlanPublished(request=request, source=source, **outcome)
+    bag.add(t, "/diagnostics", planning_status(t, final))
+
+
+def planning_status(stamp: int, record: Record) -> Any:
+    """The planner's ``planning`` status of ``record``."""
+    values = record.to_values()
+    return status_array(stamp, PLANNER_STATUS, PLANNER_NODE, record.LEVEL, record.message, values)
 
 
 def outcome_values(plan: Plan, stamp: int, wall: float, **extra: Any) -> dict[str, Any]:
@@ -247,8 +245,8 @@ def build_run_bag(
     add_plan(bag, run.plan_a, STAMP_A, T0 + NS // 2)
     bag.add(STAMP_A + NS, "/ee_path", cv.path_msg(run.path_b, "map", STAMP_A + NS))
     history_b = {
-        "history_best_cost": str([r["best_cost"] for r in run.history_b]),
-        "history_mean_cost": str([r["mean_cost"] for r in run.history_b]),
+        "history_best_cost": tuple(r["best_cost"] for r in run.history_b),
+        "history_mean_cost": tuple(r["mean_cost"] for r in run.history_b),
     }
     add_planner_statuses(
         bag,
@@ -666,8 +664,8 @@ def test_recorded_tracking_agrees_with_what_the_fake_robot_reports(
 
 
 def test_odd_statuses_are_tolerated() -> None:
-    """rclpy's bytes level as well as mcap-ros2's int level; a planner status without the
-    usual keys; a status without a request id."""
+    """rclpy's bytes level as well as mcap-ros2's int level; planner statuses whose values
+    make no record (missing figures, unknown outcome, no request id) are skipped."""
     array = status_array(T0, PLANNER_STATUS, PLANNER_NODE, "WARN", "request 7 x", {})
     assert isinstance(array.status[0].level, bytes)  # rclpy: byte fields are bytes
     contents = BagContents(
@@ -680,27 +678,28 @@ def test_odd_statuses_are_tolerated() -> None:
         },
     )
     assert [s.level for s in statuses_of(contents)] == ["WARN"]
+    cancelled = RequestStopped(7, "ee_path", "cancelled by ~/cancel")
     statuses = [
-        Status(
+        Status(  # a progress status without its figures: not a record, skipped
             T0,
             "OK",
             PLANNER_STATUS,
             PLANNER_NODE,
             "request 7: generation 0",
-            {"request": "7", "generation": "0"},
+            {"outcome": "progress", "request": "7", "generation": "0"},
         ),
         Status(
             T0 + 1,
             "WARN",
             PLANNER_STATUS,
             PLANNER_NODE,
-            "request 7 cancelled by ~/cancel",
-            {"request": "7"},
+            cancelled.message,
+            text_values(cancelled.to_values()),
         ),
         Status(T0 + 2, "OK", PLANNER_STATUS, PLANNER_NODE, "no request id", {}),
+        Status(T0 + 3, "OK", PLANNER_STATUS, PLANNER_NODE, "x", {"outcome": "maybe"}),
     ]
     (request,) = plan_requests(statuses)
-    assert request.outcome == "stopped: cancelled by ~/cancel"
-    assert request.generations == 1 and request.planning_time is None
-    history = request.history()
-    assert history["generation"].tolist() == [0] and math.isnan(history["best_cost"][0])
+    assert request.outcome == "stopped: cancelled by ~/cancel" and request.source == "ee_path"
+    assert request.generations is None and request.planning_time is None
+    assert request.history()["generation"].size == 0 and not request.history_complete

@@ -30,7 +30,6 @@ from mobman_ros.core.inverse_kinematics import wrap_angle  # the core's, re-expo
 from mobman_ros.nodes.conversions.diagnostics import (
     diagnostic_array,
     diagnostic_status,
-    history_values,
     status_values,
 )
 from mobman_ros.nodes.conversions.markers import (
@@ -129,7 +128,6 @@ __all__ = [
     # diagnostics
     "diagnostic_array",
     "diagnostic_status",
-    "history_values",
     "status_values",
     # markers
     "arm_outline",

@@ -10,39 +10,21 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from mobman_ros.core.optimizers.base import GenerationRecord
 from mobman_ros.nodes.conversions.stamps import header_msg
 from mobman_ros.protocol.levels import Level
+from mobman_ros.protocol.records import value_text
 
 
 def diagnostic_status(
     name: str, level: Level, message: str, values: Mapping[str, Any], hardware_id: str = ""
 ) -> DiagnosticStatus:
-    """A ``DiagnosticStatus`` (level as its byte); floats with 6 significant digits,
-    everything else as ``str``."""
-    pairs = [
-        KeyValue(key=str(k), value=f"{v:.6g}" if isinstance(v, float) else str(v))
-        for k, v in values.items()
-    ]
+    """A ``DiagnosticStatus`` (level as its byte); values as
+    :func:`mobman_ros.protocol.records.value_text` writes them (floats with 6 significant
+    digits, everything else as ``str``)."""
+    pairs = [KeyValue(key=str(k), value=value_text(v)) for k, v in values.items()]
     return DiagnosticStatus(
         level=bytes([level]), name=name, message=message, hardware_id=hardware_id, values=pairs
     )
-
-
-def history_values(history: Sequence[GenerationRecord]) -> dict[str, str]:
-    """The whole per-generation cost history for an outcome status (progress statuses are
-    throttled): ``history_best_cost``, ``history_mean_cost``, ``history_best_so_far`` as
-    ``"[c0, c1, ...]"`` (6 significant digits, ``nan`` for a generation with no valid
-    individual)."""
-    fields = {
-        "history_best_cost": "best_cost",
-        "history_mean_cost": "mean_cost",
-        "history_best_so_far": "best_so_far",
-    }
-    return {
-        key: "[" + ", ".join(f"{getattr(r, name):.6g}" for r in history) + "]"
-        for key, name in fields.items()
-    }
 
 
 def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:

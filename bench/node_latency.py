@@ -38,6 +38,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.records import Outcome
 
 ROOT = Path(__file__).resolve().parents[1]
 # test/support/ holds the probe the tests use too (under pytest: pyproject.toml's pythonpath).
@@ -130,7 +131,7 @@ def measure(count: int) -> dict[str, object]:
             stamp, received = arrival(probe, known)
             known.add(stamp)
             latencies.append((received - sent) / 1e6)
-            status = wait_status(probe, lambda s: "published" in s.message, mark)
+            status = wait_status(probe, lambda s: cv.status_outcome(s) == Outcome.PUBLISHED, mark)
             values = cv.status_values(status)
             assert values["start"] == "start parameters", values
             wall_times.append(float(values["wall_time_s"]) * 1e3)
@@ -141,7 +142,7 @@ def measure(count: int) -> dict[str, object]:
         time.sleep(max(0.0, (idle_at - time.time_ns()) / NS + 0.05))
         mark = len(statuses(probe))
         publisher.publish(path)
-        wait_status(probe, lambda s: ": generation" in s.message, mark)
+        wait_status(probe, lambda s: cv.status_outcome(s) == Outcome.PROGRESS, mark)
         answers = []
         for _ in range(10):
             started = time.perf_counter()
@@ -160,7 +161,7 @@ def measure(count: int) -> dict[str, object]:
         time.sleep(max(0.0, (idle_at - time.time_ns()) / NS + 0.05))
         mark = len(statuses(probe))
         publisher.publish(path)
-        status = wait_status(probe, lambda s: "published" in s.message, mark)
+        status = wait_status(probe, lambda s: cv.status_outcome(s) == Outcome.PUBLISHED, mark)
         plan = cv.status_values(status)["plan"]
         done = cv.status_values(
             wait_status(

@@ -13,6 +13,9 @@ from rclpy.node import Node
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.qos import LATCHED
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.keys import KEY_OUTCOME
+from mobman_ros.protocol.levels import Level
+from mobman_ros.protocol.records import Outcome
 
 # The planner's outputs that the fake robot and the recorder both subscribe to.
 PLAN_TOPICS = ("arm_trajectory", "wheel_trajectory", "base_trajectory", "planned_path")
@@ -71,15 +74,17 @@ class DemoDriver(Node):
                 self._on_robot(status.message, values)
 
     def _on_planner(self, level: bytes, message: str, values: dict[str, str]) -> None:
-        level = int.from_bytes(level, "little") if isinstance(level, bytes) else int(level)
-        if level >= 2:
+        """Progress and published plans by the status's ``outcome`` value (the message is
+        only shown: an error's text is what the demo prints)."""
+        if Level.of(level) >= Level.ERROR:
             self.state.errors.append(message)
-        if "generation" in values:
+        outcome = values.get(KEY_OUTCOME)
+        if outcome == Outcome.PROGRESS:
             self.state.progress = (
                 f"planning request {values.get('request')}: generation {values['generation']}, "
                 f"best cost {values.get('best_so_far', '?')}"
             )
-        elif "plan" in values and level == 0:
+        elif outcome == Outcome.PUBLISHED:
             self.state.published.append(values)
             self.state.progress = f"plan {values['plan']} published ({values.get('start')})"
 

@@ -24,6 +24,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.records import Outcome
 from support.probe import LATCHED_IN, GraphProbe
 from support.processes import NodeProcess, node_environment
 
@@ -64,11 +65,11 @@ class Graph:
         return found
 
     def plan_outcome(self, since: int, timeout: float = 20.0):
-        """The planner's first "published" status or ERROR from ``since`` on."""
+        """The planner's first status with outcome ``published``, or any ERROR status, from
+        ``since`` on."""
         return self.wait_status(
             lambda s: (
-                sn.PLANNER_PLANNING.matches(s.name)
-                and "published" in s.message
+                (sn.PLANNER_PLANNING.matches(s.name) and cv.status_outcome(s) == Outcome.PUBLISHED)
                 or s.level == DiagnosticStatus.ERROR
             ),
             since,

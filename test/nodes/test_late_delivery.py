@@ -20,6 +20,7 @@ from nav_msgs.msg import Path as PathMsg
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.qos import LATCHED
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.records import Outcome
 from support.probe import LATCHED_IN
 
 from .conftest import PLAN_TOPICS
@@ -105,7 +106,7 @@ def published(graph, since: int) -> dict:
     status = graph.wait_status(
         lambda s: (
             sn.PLANNER_PLANNING.matches(s.name)
-            and ("published" in s.message or s.level == DiagnosticStatus.ERROR)
+            and (cv.status_outcome(s) == Outcome.PUBLISHED or s.level == DiagnosticStatus.ERROR)
         ),
         since,
         timeout=30,

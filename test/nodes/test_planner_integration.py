@@ -27,6 +27,7 @@ from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.qos import LATCHED
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.records import Outcome
 from support.probe import LATCHED_IN
 
 pytestmark = pytest.mark.integration
@@ -123,7 +124,7 @@ def start_in_collision(graph, polygon) -> int:
 
 
 def first_progress(graph, since):
-    return graph.wait_status(lambda s: ": generation" in s.message, since)
+    return graph.wait_status(lambda s: cv.status_outcome(s) == Outcome.PROGRESS, since)
 
 
 def request_of(status) -> int:

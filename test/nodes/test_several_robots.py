@@ -21,6 +21,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.records import Outcome
 from support.probe import LATCHED_IN, GraphProbe
 
 pytestmark = pytest.mark.integration
@@ -128,8 +129,7 @@ def test_two_namespaces_plan_and_execute_their_own_paths(robots):
             graph,
             ns,
             lambda s: (
-                sn.PLANNER_PLANNING.matches(s.name)
-                and "published" in s.message
+                (sn.PLANNER_PLANNING.matches(s.name) and cv.status_outcome(s) == Outcome.PUBLISHED)
                 or s.level == DiagnosticStatus.ERROR
             ),
             "planner outcome",

@@ -30,6 +30,7 @@ from mobman_ros.core.inverse_kinematics import wrap_angle  # the core's, re-expo
 from mobman_ros.nodes.conversions.diagnostics import (
     diagnostic_array,
     diagnostic_status,
+    status_outcome,
     status_values,
 )
 from mobman_ros.nodes.conversions.markers import (
@@ -128,6 +129,7 @@ __all__ = [
     # diagnostics
     "diagnostic_array",
     "diagnostic_status",
+    "status_outcome",
     "status_values",
     # markers
     "arm_outline",

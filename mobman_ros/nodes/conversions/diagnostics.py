@@ -11,6 +11,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from mobman_ros.nodes.conversions.stamps import header_msg
+from mobman_ros.protocol.keys import KEY_OUTCOME
 from mobman_ros.protocol.levels import Level
 from mobman_ros.protocol.records import value_text
 
@@ -35,3 +36,9 @@ def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> Dia
 def status_values(status: DiagnosticStatus) -> dict[str, str]:
     """The key/value pairs of a status as a dict."""
     return {kv.key: kv.value for kv in status.values}
+
+
+def status_outcome(status: DiagnosticStatus) -> str | None:
+    """A planning status's ``outcome`` value (compare with
+    :class:`mobman_ros.protocol.records.Outcome`), None for a status without one."""
+    return next((kv.value for kv in status.values if kv.key == KEY_OUTCOME), None)

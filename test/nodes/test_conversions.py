@@ -18,6 +18,7 @@ from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
+from mobman_ros.protocol.levels import Level
 
 STAMP = 1_700_000_123_456_789_012
 PAPER_LINE = np.array([[2.0, 0.0, 1.0], [-2.0, 2.0, 2.0]])
@@ -305,7 +306,7 @@ def test_ee_pose_is_forward_kinematics_with_x_along_the_forearm():
 
 
 def test_diagnostic_values_are_text():
-    status = cv.diagnostic_status("x: y", "ERROR", "bad", {"a": 1.23456789, "b": 3, "c": "s"})
+    status = cv.diagnostic_status("x: y", Level.ERROR, "bad", {"a": 1.23456789, "b": 3, "c": "s"})
     assert status.level == status.ERROR
     assert cv.status_values(status) == {"a": "1.23457", "b": "3", "c": "s"}
 
@@ -340,18 +341,3 @@ def test_restamping_moves_the_path_poses_with_the_plan(paper):
         assert cv.time_ns(msg.header.stamp) == STAMP
     expected = cv.planned_path_msg(plan, STAMP, "map")
     assert [p.header.stamp for p in path.poses] == [p.header.stamp for p in expected.poses]
-
-
-def test_history_values_carry_every_generation_for_the_review():
-    """The outcome status holds the whole cost history as lists the review parses back."""
-    from mobman_ros.core.optimizers.base import GenerationRecord
-    from mobman_ros.review.diagnostics import KEY_HISTORY_BEST, KEY_HISTORY_MEAN
-
-    records = [
-        GenerationRecord(g, best, mean, best, 10, 50 * (g + 1), 0.01 * g)
-        for g, (best, mean) in enumerate([(5.0, 9.0), (float("nan"), float("nan")), (3.25, 4.5)])
-    ]
-    values = cv.history_values(records)
-    assert values[KEY_HISTORY_BEST] == "[5, nan, 3.25]"
-    assert values[KEY_HISTORY_MEAN] == "[9, nan, 4.5]"
-    assert values["history_best_so_far"] == "[5, nan, 3.25]"

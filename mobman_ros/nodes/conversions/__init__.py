@@ -28,10 +28,9 @@ from __future__ import annotations
 
 from mobman_ros.core.inverse_kinematics import wrap_angle  # the core's, re-exported
 from mobman_ros.nodes.conversions.diagnostics import (
-    LEVELS,
     diagnostic_array,
     diagnostic_status,
-    history_values,
+    status_outcome,
     status_values,
 )
 from mobman_ros.nodes.conversions.markers import (
@@ -128,10 +127,9 @@ __all__ = [
     "odometry_pose",
     "robot_state",
     # diagnostics
-    "LEVELS",
     "diagnostic_array",
     "diagnostic_status",
-    "history_values",
+    "status_outcome",
     "status_values",
     # markers
     "arm_outline",

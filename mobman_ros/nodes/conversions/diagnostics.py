@@ -1,6 +1,6 @@
 """Statuses in and out (``diagnostic_msgs/DiagnosticArray``, ``DiagnosticStatus``,
 ``KeyValue`` on ``/diagnostics``). What the nodes report, and when, is
-:mod:`mobman_ros.nodes.diagnostics`; the status names are :mod:`mobman_ros.nodes.status_names`.
+:mod:`mobman_ros.nodes.diagnostics`; levels, names and keys are :mod:`mobman_ros.protocol`.
 """
 
 from __future__ import annotations
@@ -10,45 +10,22 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from mobman_ros.core.optimizers.base import GenerationRecord
 from mobman_ros.nodes.conversions.stamps import header_msg
-
-LEVELS = {
-    "OK": DiagnosticStatus.OK,
-    "WARN": DiagnosticStatus.WARN,
-    "ERROR": DiagnosticStatus.ERROR,
-    "STALE": DiagnosticStatus.STALE,
-}
+from mobman_ros.protocol.keys import KEY_OUTCOME
+from mobman_ros.protocol.levels import Level
+from mobman_ros.protocol.records import value_text
 
 
 def diagnostic_status(
-    name: str, level: str, message: str, values: Mapping[str, Any], hardware_id: str = ""
+    name: str, level: Level, message: str, values: Mapping[str, Any], hardware_id: str = ""
 ) -> DiagnosticStatus:
-    """A ``DiagnosticStatus``; level one of OK, WARN, ERROR, STALE; floats with 6
-    significant digits, everything else as ``str``."""
-    pairs = [
-        KeyValue(key=str(k), value=f"{v:.6g}" if isinstance(v, float) else str(v))
-        for k, v in values.items()
-    ]
+    """A ``DiagnosticStatus`` (level as its byte); values as
+    :func:`mobman_ros.protocol.records.value_text` writes them (floats with 6 significant
+    digits, everything else as ``str``)."""
+    pairs = [KeyValue(key=str(k), value=value_text(v)) for k, v in values.items()]
     return DiagnosticStatus(
-        level=LEVELS[level], name=name, message=message, hardware_id=hardware_id, values=pairs
+        level=bytes([level]), name=name, message=message, hardware_id=hardware_id, values=pairs
     )
-
-
-def history_values(history: Sequence[GenerationRecord]) -> dict[str, str]:
-    """The whole per-generation cost history for an outcome status (progress statuses are
-    throttled): ``history_best_cost``, ``history_mean_cost``, ``history_best_so_far`` as
-    ``"[c0, c1, ...]"`` (6 significant digits, ``nan`` for a generation with no valid
-    individual)."""
-    fields = {
-        "history_best_cost": "best_cost",
-        "history_mean_cost": "mean_cost",
-        "history_best_so_far": "best_so_far",
-    }
-    return {
-        key: "[" + ", ".join(f"{getattr(r, name):.6g}" for r in history) + "]"
-        for key, name in fields.items()
-    }
 
 
 def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
@@ -59,3 +36,9 @@ def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> Dia
 def status_values(status: DiagnosticStatus) -> dict[str, str]:
     """The key/value pairs of a status as a dict."""
     return {kv.key: kv.value for kv in status.values}
+
+
+def status_outcome(status: DiagnosticStatus) -> str | None:
+    """A planning status's ``outcome`` value (compare with
+    :class:`mobman_ros.protocol.records.Outcome`), None for a status without one."""
+    return next((kv.value for kv in status.values if kv.key == KEY_OUTCOME), None)

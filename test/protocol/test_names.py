@@ -1,6 +1,6 @@
-"""mobman_ros.nodes.status_names: status names carry the namespace; consumers match by suffix.
+"""mobman_ros.protocol.names: status names carry the namespace; consumers match by suffix.
 
-ROS-free: no graph, no rclpy (the module must import without it).
+ROS-free: no graph, no rclpy (the protocol package must import without it).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from mobman_ros.nodes import status_names as sn
+from mobman_ros.protocol import names as sn
 
 
 @pytest.mark.parametrize(
@@ -62,9 +62,10 @@ def test_hardware_id_and_node_predicates() -> None:
     assert sn.is_robot("/r/mobman_fake_robot: execution", "/r")
 
 
-def test_the_module_imports_no_ros(repo_root: Path) -> None:
+def test_the_protocol_imports_no_ros(repo_root: Path) -> None:
     probe = (
-        "import sys, mobman_ros.nodes.status_names\n"
+        "import sys, mobman_ros.protocol.names, mobman_ros.protocol.keys\n"
+        "import mobman_ros.protocol.levels, mobman_ros.protocol.records\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
         " or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))\n"
     )
@@ -97,12 +98,12 @@ def test_the_literal_scanner_sees_every_spelling() -> None:
 
 
 def test_no_other_source_spells_a_status_name(repo_root: Path) -> None:
-    """Status names live in status_names.py only: the nodes, demo, review, bench and tests
+    """Status names live in protocol/names.py only: the nodes, demo, review, bench and tests
     take them from there (STYLE.md: a protocol in one module, not in string literals)."""
     offenders = []
     for folder in ("mobman_ros", "bench", "test"):
         for path in sorted((repo_root / folder).rglob("*.py")):
-            if path.name == "status_names.py" or path == Path(__file__).resolve():
+            if path.parts[-2:] == ("protocol", "names.py") or path == Path(__file__).resolve():
                 continue
             for number, line in enumerate(path.read_text("utf-8").splitlines(), 1):
                 if STATUS_LITERAL.search(line):

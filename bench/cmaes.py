@@ -27,7 +27,10 @@ Strategy: A Tutorial", 2016) with its default constants, in coordinates scaled t
   stagnates, or the covariance degenerates; then a new run starts (new scouts) with
   twice the population while budget remains (IPOP).
 
-Pure numpy, reproducible by ``seed``, the optimizers' interface (``run(objective, *,
+The strategy itself is the core's (:class:`mobman_ros.core.optimizers.cmaes.CmaStrategy`,
+the general method's search, which ranks by feasibility first); this module adds the
+scouts, the IPOP restarts and the paper method's penalised ranking. Pure numpy,
+reproducible by ``seed``, the optimizers' interface (``run(objective, *,
 on_generation, should_stop, keep)``); one history record per ``record_every`` evaluations.
 """
 
@@ -53,101 +56,16 @@ from mobman_ros.core.optimizers.base import (
     cost_ceiling,
     penalised_cost,
 )
+from mobman_ros.core.optimizers.cmaes import CmaStrategy as _Strategy
+from mobman_ros.core.optimizers.cmaes import reflect
 
 FIELDS = ("cost", "valid", "torque_ok")
-TOL_X = 1e-6  # end a run when sigma * max std < this, in box units (1e-6 of each range)
-TOL_KEY = 1e-12  # end a run when the best keys of recent batches differ by less (relative)
-MAX_CONDITION = 1e14  # end a run when the covariance's condition number exceeds this
-
-
-def reflect(z: np.ndarray) -> np.ndarray:
-    """Fold the real line onto [0, 1]: identity inside, mirrored at every integer."""
-    t = np.mod(z, 2.0)
-    return np.where(t <= 1.0, t, 2.0 - t)
 
 
 def _batch_keys(evaluation, penalty_fraction: float) -> np.ndarray:
     f_max = cost_ceiling(evaluation.cost, evaluation.valid, penalty_fraction)
     penalty = penalty_fraction * f_max if math.isfinite(f_max) else 0.0
     return penalised_cost(evaluation.cost, evaluation.valid, evaluation.torque_ok, penalty)
-
-
-class _Strategy:
-    """The state of one CMA-ES run in box coordinates (D dimensions, population lam)."""
-
-    def __init__(self, mean: np.ndarray, sigma: float, lam: int) -> None:
-        d = mean.size
-        self.mean, self.sigma, self.lam = mean.copy(), sigma, lam
-        mu = lam // 2
-        weights = math.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
-        self.weights = weights / weights.sum()
-        self.mu_eff = 1.0 / float(np.sum(self.weights**2))
-        self.c_sigma = (self.mu_eff + 2) / (d + self.mu_eff + 5)
-        self.d_sigma = 1 + 2 * max(0.0, math.sqrt((self.mu_eff - 1) / (d + 1)) - 1) + self.c_sigma
-        self.c_c = (4 + self.mu_eff / d) / (d + 4 + 2 * self.mu_eff / d)
-        self.c_1 = 2 / ((d + 1.3) ** 2 + self.mu_eff)
-        self.c_mu = min(
-            1 - self.c_1, 2 * (self.mu_eff - 2 + 1 / self.mu_eff) / ((d + 2) ** 2 + self.mu_eff)
-        )
-        self.chi_n = math.sqrt(d) * (1 - 1 / (4 * d) + 1 / (21 * d * d))
-        self.p_sigma = np.zeros(d)
-        self.p_c = np.zeros(d)
-        self.cov = np.eye(d)
-        self.axes = np.eye(d)  # B: eigenvectors of C
-        self.scales = np.ones(d)  # D: square roots of C's eigenvalues
-        self.generation = 0
-        self.best_keys: list[float] = []
-
-    def ask(self, rng: np.random.Generator) -> np.ndarray:
-        """lam samples (lam, D) around the mean."""
-        normal = rng.standard_normal((self.lam, self.mean.size))
-        return self.mean + self.sigma * (normal * self.scales) @ self.axes.T
-
-    def tell(self, z: np.ndarray, keys: np.ndarray) -> None:
-        """Update from samples z (lam, D) and their ranking keys (lam,), lower is better."""
-        d = self.mean.size
-        mu = self.weights.size
-        order = np.argsort(keys, kind="stable")[:mu]
-        steps = (z[order] - self.mean) / self.sigma
-        old_mean = self.mean
-        self.mean = old_mean + self.sigma * (self.weights @ steps)
-        y = (self.mean - old_mean) / self.sigma
-        inv_sqrt = self.axes @ np.diag(1.0 / self.scales) @ self.axes.T  # C^(-1/2)
-        self.p_sigma = (1 - self.c_sigma) * self.p_sigma + math.sqrt(
-            self.c_sigma * (2 - self.c_sigma) * self.mu_eff
-        ) * (inv_sqrt @ y)
-        self.generation += 1
-        norm = float(np.linalg.norm(self.p_sigma))
-        decay = 1 - (1 - self.c_sigma) ** (2 * self.generation)
-        h_sigma = norm / math.sqrt(decay) / self.chi_n < 1.4 + 2 / (d + 1)
-        self.p_c = (1 - self.c_c) * self.p_c + h_sigma * math.sqrt(
-            self.c_c * (2 - self.c_c) * self.mu_eff
-        ) * y
-        rank_mu = (steps.T * self.weights) @ steps
-        correction = (1 - h_sigma) * self.c_c * (2 - self.c_c)
-        self.cov = (
-            (1 - self.c_1 - self.c_mu) * self.cov
-            + self.c_1 * (np.outer(self.p_c, self.p_c) + correction * self.cov)
-            + self.c_mu * rank_mu
-        )
-        self.sigma *= math.exp((self.c_sigma / self.d_sigma) * (norm / self.chi_n - 1))
-        self.cov = (self.cov + self.cov.T) / 2
-        eigenvalues, self.axes = np.linalg.eigh(self.cov)
-        self.scales = np.sqrt(np.maximum(eigenvalues, 1e-300))
-        self.best_keys.append(float(np.min(keys)))
-
-    def done(self) -> bool:
-        """The run has converged or degenerated (see the module docstring)."""
-        if self.sigma * float(np.max(np.sqrt(np.diag(self.cov)))) < TOL_X:
-            return True
-        if (self.scales.max() / self.scales.min()) ** 2 > MAX_CONDITION:
-            return True
-        window = 10 + int(math.ceil(30 * self.mean.size / self.lam))
-        recent = np.array(self.best_keys[-window:])
-        if len(self.best_keys) >= window and np.all(np.isfinite(recent)):
-            spread = float(recent.max() - recent.min())
-            return spread <= TOL_KEY * max(1.0, float(np.abs(recent).max()))
-        return not math.isfinite(self.sigma)
 
 
 def run_cmaes(

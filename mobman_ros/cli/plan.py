@@ -1,7 +1,7 @@
 """``mobman-plan``: plan one scenario offline, write the plan file, print one row.
 
     mobman-plan SCENARIO.yaml --output PLAN.json [--eps E] [--lam L] [--seed S]
-                [--plot PLOT.png] [--optimizer genetic|random]
+                [--plot PLOT.png] [--optimizer cmaes|genetic|random]
 
 Exit status: 0 with a plan written; 1 when no feasible plan was found (the reason on
 stderr, no plan file); 2 for bad input (arguments, scenario file, an unreachable path, a
@@ -62,7 +62,10 @@ def build_parser() -> OneLineArgumentParser:
     parser.add_argument("--seed", type=non_negative_int, help="optimizer seed (idem)")
     parser.add_argument("--plot", type=Path, help="PNG of cost vs generation and the top view")
     parser.add_argument(
-        "--optimizer", choices=sorted(OPTIMIZERS), default="genetic", help="default: genetic"
+        "--optimizer",
+        choices=sorted(OPTIMIZERS),
+        default=None,
+        help="default: the method's own (general: cmaes, paper: genetic)",
     )
     return parser
 

@@ -29,8 +29,11 @@ and keeps the model, the dynamics, eq 21 and every MODEL.md invariant:
   grown by ``safety_margin`` plus half the largest motion of any footprint point between
   neighbouring samples (which covers the sweep between samples) are all scored; an
   infeasible individual is invalid with a graded ``violation`` (sum over samples of the
-  normalised size of every violation) that the GA uses to rank it below every feasible one
-  and towards feasibility. No eq-41 regeneration.
+  normalised size of every violation; a footprint hit counts ``kernels.HIT_FLOOR`` plus
+  its depth into the obstacle per ``BOUND_SCALE``) that the search uses to rank it below
+  every feasible one and towards feasibility. No eq-41 regeneration.
+- **Search.** CMA-ES runs from :meth:`GeneralMotion.initial_guesses` (the neutral motions
+  the path gives by inverse kinematics), :mod:`mobman_ros.core.optimizers.cmaes`.
 """
 
 from __future__ import annotations
@@ -267,7 +270,7 @@ class GeneralMotion:
         z_f = tuple(a[:, 2] for a in self.ee_fine)
         elbow_f, elbow_ok_f = elbow_from_height(robot, shoulder_f, z_f, self.problem.branch)
         reach_f = reach_profile(robot, shoulder_f, elbow_f)
-        platform, stepped, hits = step_platforms(
+        platform, stepped, hits, depth = step_platforms(
             self.problem.q0[:2],
             heading_f[0],
             self.ee_fine[0][:, :2],
@@ -296,7 +299,7 @@ class GeneralMotion:
             (~elbow_ok).astype(float)
             + (~stepped)
             + (~speed_ok)
-            + hits
+            + np.where(hits, kernels.HIT_FLOOR + depth / BOUND_SCALE, 0.0)
             + 10.0 * (~finite)
             + np.where(finite, bound_excess / BOUND_SCALE + torque_excess, 0.0)
         )
@@ -405,13 +408,38 @@ class GeneralMotion:
             found.append(
                 (bad.sum(), f"the path's height is out of the arm's reach (eq 45) {span(bad)}")
             )
-        rest = ~m.sample_ok[0] & elbow_ok[0]
+        heading_f, shoulder_f = self.encoded(np.atleast_2d(x)[:1], fine=True)
+        z_f = tuple(a[:, 2] for a in self.ee_fine)
+        elbow_f, _ = elbow_from_height(robot, shoulder_f, z_f, self.problem.branch)
+        _, _, hits, depth = step_platforms(
+            self.problem.q0[:2],
+            heading_f[0],
+            self.ee_fine[0][:, :2],
+            reach_profile(robot, shoulder_f, elbow_f)[0],
+            self._edges,
+            0.5 * robot.platform_length,
+            0.5 * robot.platform_width,
+            self.problem.scenario.safety_margin,
+            self._half_diagonal,
+            self.substeps,
+        )
+        hits = hits[0] & elbow_ok[0]
+        if hits.any():
+            found.append(
+                (
+                    hits.sum() * (1 + float(depth[0].max()) / BOUND_SCALE),
+                    "the footprint (grown by the safety margin and its sweep between "
+                    f"samples) reaches up to {depth[0].max():.2f} m into an obstacle "
+                    f"{span(hits)}",
+                )
+            )
+        rest = ~m.sample_ok[0] & elbow_ok[0] & ~hits
         if not found and rest.any():
             found.append(
                 (
                     rest.sum(),
-                    "the platform cannot follow along its heading (a sideways step, the arm "
-                    f"across the heading or the footprint on an obstacle) {span(rest)}",
+                    "the platform cannot follow along its heading (a sideways step or the "
+                    f"arm across the heading) {span(rest)}",
                 )
             )
         found.sort(key=lambda item: -item[0])
@@ -447,7 +475,7 @@ def step_platforms(
     margin: float,
     half_diagonal: float,
     substeps: int = 1,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Platform positions of a population along the sample grid, and collisions.
 
     start: (2,) m; heading, reach: (P, F) rad, m and ee_xy: (F, 2) m on the sub-step grid
@@ -457,7 +485,8 @@ def step_platforms(
     footprint is tested grown by ``margin`` plus half the largest distance any footprint
     point moves to a neighbouring sample (the sum of ``|dP| + half_diagonal |d theta|``
     over the sub-steps), so the footprint swept between samples is covered. Returns
-    positions (P, S, 2), stepped (P, S) and hits (P, S) at the samples.
+    positions (P, S, 2), stepped (P, S), hits (P, S) and their depth (P, S) m
+    (``kernels._overlap_depth``) at the samples.
     """
     return kernels.step_platforms(
         np.ascontiguousarray(start, dtype=float),

@@ -68,6 +68,9 @@ TOLERANCE = 1e-12
 MIN_FOREARM_COSINE = 0.02
 MIN_ALONG_HEADING_COSINE = 0.05
 MIN_REACH = 0.05
+# The violation of a sample whose footprint hits an obstacle: this plus the depth of the hit
+# (_overlap_depth) per general.BOUND_SCALE, so the search sees how far a motion is from clear.
+HIT_FLOOR = 0.1
 
 
 # Columns of the obstacle edge table (one row per polygon edge, polygons in order).
@@ -268,6 +271,51 @@ def _footprint_hits(
     return inside
 
 
+@_jit(inline=True)
+def _overlap_depth(
+    cx: float, cy: float, heading: float, a: float, b: float, edges: np.ndarray
+) -> float:
+    """How deep the box |x| <= a, |y| <= b of a footprint pose reaches into the obstacles, m.
+
+    Per polygon, the least overlap of the two shapes' projections onto the box's two axes
+    and the polygon's edge normals (separating axes): positive whenever they intersect (two
+    intersecting shapes overlap in every projection), the depth of the least translation
+    that separates them for a convex polygon, a lower bound of it otherwise. Returns the
+    largest over the polygons, 0 when every polygon is apart along some axis.
+    """
+    count = edges.shape[0]
+    c, s = math.cos(heading), math.sin(heading)
+    deepest = 0.0
+    first = 0
+    while first < count:
+        last = first
+        while last + 1 < count and edges[last + 1, _POLYGON] == edges[first, _POLYGON]:
+            last += 1
+        least = math.inf
+        for axis in range(last - first + 3):
+            if axis == 0:
+                wx, wy = c, s
+            elif axis == 1:
+                wx, wy = -s, c
+            else:
+                e = first + axis - 2
+                hx, hy = edges[e, _HALF_X], edges[e, _HALF_Y]
+                norm = math.sqrt(hx * hx + hy * hy)
+                if norm == 0.0:
+                    continue
+                wx, wy = -hy / norm, hx / norm
+            centre = wx * cx + wy * cy
+            radius = a * abs(wx * c + wy * s) + b * abs(-wx * s + wy * c)
+            low, high = math.inf, -math.inf
+            for v in range(first, last + 1):
+                projection = wx * edges[v, _START_X] + wy * edges[v, _START_Y]
+                low, high = min(low, projection), max(high, projection)
+            least = min(least, min(high, centre + radius) - max(low, centre - radius))
+        deepest = max(deepest, least)
+        first = last + 1
+    return deepest
+
+
 @_jit
 def footprints_collide(
     centers: np.ndarray, headings: np.ndarray, half_length: float, half_width: float,
@@ -286,12 +334,109 @@ def footprints_collide(
 
 # --- the general method's platform pass (general.step_platforms) ----------------------
 @_jit
+def obstacle_circles(edges: np.ndarray) -> np.ndarray:
+    """A circle round each polygon of an edge table: (J, 3) centre x, y (the mean of its
+    edge midpoints) and radius (to its farthest vertex), m."""
+    polygons = int(edges[-1, _POLYGON]) + 1 if edges.shape[0] else 0
+    circles = np.zeros((polygons, 3))
+    counts = np.zeros(polygons)
+    for e in range(edges.shape[0]):
+        j = int(edges[e, _POLYGON])
+        circles[j, 0] += edges[e, _MID_X]
+        circles[j, 1] += edges[e, _MID_Y]
+        counts[j] += 1.0
+    for j in range(polygons):
+        circles[j, 0] /= counts[j]
+        circles[j, 1] /= counts[j]
+    for e in range(edges.shape[0]):
+        j = int(edges[e, _POLYGON])
+        for sign in (-1.0, 1.0):
+            vx = edges[e, _MID_X] + sign * edges[e, _HALF_X] - circles[j, 0]
+            vy = edges[e, _MID_Y] + sign * edges[e, _HALF_Y] - circles[j, 1]
+            circles[j, 2] = max(circles[j, 2], math.sqrt(vx * vx + vy * vy))
+    return circles
+
+
+@_jit(inline=True)
+def _step_one(
+    start: np.ndarray, heading: np.ndarray, ee_xy: np.ndarray, reach: np.ndarray,
+    half_diagonal: float, substeps: int, positions: np.ndarray, stepped: np.ndarray,
+    motion: np.ndarray,
+) -> None:  # fmt: skip
+    """One individual's platform pass (see :func:`step_platforms`): heading, reach (F,) on
+    the sub-step grid; fills positions (S, 2), stepped (S,) and motion (S,), the path
+    length ``sum |dP| + half_diagonal |d heading|`` of each sample interval (into k)."""
+    count = positions.shape[0]
+    px, py = start[0], start[1]
+    positions[0, 0], positions[0, 1] = px, py
+    for k in range(count):
+        stepped[k] = True
+        motion[k] = 0.0
+    for f in range(1, heading.shape[0]):
+        k = (f + substeps - 1) // substeps  # the sample interval (k - 1, k] holding f
+        mid = 0.5 * (heading[f - 1] + heading[f])
+        ux, uy = math.cos(mid), math.sin(mid)
+        ox, oy = px - ee_xy[f, 0], py - ee_xy[f, 1]
+        b = ux * ox + uy * oy
+        c = ox * ox + oy * oy - reach[f] * reach[f]
+        disc = b * b - c
+        if disc < 0.0:
+            stepped[k] = False
+            disc = 0.0
+        big = -(b + math.copysign(math.sqrt(disc), b if b != 0.0 else 1.0))
+        step = c / big if big != 0.0 else 0.0
+        px, py = px + step * ux, py + step * uy
+        if f % substeps == 0:
+            positions[k, 0], positions[k, 1] = px, py
+        motion[k] += abs(step) + half_diagonal * abs(heading[f] - heading[f - 1])
+
+
+@_jit(inline=True)
+def _sample_hits(
+    positions: np.ndarray, heading: np.ndarray, motion: np.ndarray, edges: np.ndarray,
+    scale: float, circles: np.ndarray, half_length: float, half_width: float, margin: float,
+    half_diagonal: float, substeps: int, hits: np.ndarray, depth: np.ndarray,
+) -> None:  # fmt: skip
+    """Footprint hits (S,) and their depth (S,) m at the samples of one platform pass (see
+    :func:`step_platforms`); heading (F,) on the sub-step grid."""
+    count = positions.shape[0]
+    for k in range(count):
+        hits[k] = False
+        depth[k] = 0.0
+    if edges.shape[0] == 0:
+        return
+    for k in range(count):
+        sweep = motion[k]
+        if k + 1 < count and motion[k + 1] > sweep:
+            sweep = motion[k + 1]
+        grow = margin + 0.5 * sweep
+        # a footprint whose centre is farther from every polygon's circle than its grown
+        # half diagonal (<= half_diagonal + sqrt(2) grow) touches none
+        near = False
+        for j in range(circles.shape[0]):
+            dx = positions[k, 0] - circles[j, 0]
+            dy = positions[k, 1] - circles[j, 1]
+            limit = circles[j, 2] + half_diagonal + 1.5 * grow + 1e-9 * (1.0 + scale)
+            if dx * dx + dy * dy <= limit * limit:
+                near = True
+                break
+        if not near:
+            continue
+        cx, cy, th = positions[k, 0], positions[k, 1], heading[k * substeps]
+        a, b = half_length + grow, half_width + grow
+        hits[k] = _footprint_hits(cx, cy, th, a, b, edges, scale)
+        if hits[k]:
+            depth[k] = _overlap_depth(cx, cy, th, a, b, edges)
+
+
+@_jit
 def step_platforms(
     start: np.ndarray, heading: np.ndarray, ee_xy: np.ndarray, reach: np.ndarray,
     obstacles: Obstacles, half_length: float, half_width: float, margin: float,
     half_diagonal: float, substeps: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Platform positions (P, S, 2), stepped (P, S) and footprint hits (P, S) of a population.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Platform positions (P, S, 2), stepped (P, S), footprint hits (P, S) and their depth
+    (P, S) m of a population.
 
     start: (2,) m; heading, reach: (P, F) rad, m and ee_xy: (F, 2) m on the sub-step grid,
     ``substeps`` steps per sample interval (F = (S - 1) substeps + 1). Each step goes along
@@ -300,79 +445,27 @@ def step_platforms(
     grown by ``margin`` plus half the largest path length ``sum |dP| + half_diagonal |d
     heading|`` of its two neighbouring sample intervals: every point of the footprint moving
     between two samples stays within that distance of its place at one of them (to second
-    order in the step).
+    order in the step). A hit's depth is :func:`_overlap_depth` of the grown footprint.
     """
     pop, fine_count = heading.shape
     count = (fine_count - 1) // substeps + 1
     positions = np.empty((pop, count, 2))
     stepped = np.ones((pop, count), dtype=np.bool_)
     hits = np.zeros((pop, count), dtype=np.bool_)
+    depth = np.zeros((pop, count))
     motion = np.zeros(count)
     edges, scale = obstacles.edges, obstacles.scale
-    # a circle around each polygon (centre of its edge midpoints, radius to its farthest
-    # vertex): a footprint whose centre is farther from every circle than its grown half
-    # diagonal (<= half_diagonal + sqrt(2) grow) touches none
-    polygons = int(edges[-1, _POLYGON]) + 1 if edges.shape[0] else 0
-    circles = np.zeros((polygons, 4))  # x, y, radius, edge count
-    for e in range(edges.shape[0]):
-        j = int(edges[e, _POLYGON])
-        circles[j, 0] += edges[e, _MID_X]
-        circles[j, 1] += edges[e, _MID_Y]
-        circles[j, 3] += 1.0
-    for j in range(polygons):
-        circles[j, 0] /= circles[j, 3]
-        circles[j, 1] /= circles[j, 3]
-    for e in range(edges.shape[0]):
-        j = int(edges[e, _POLYGON])
-        for sign in (-1.0, 1.0):
-            vx = edges[e, _MID_X] + sign * edges[e, _HALF_X] - circles[j, 0]
-            vy = edges[e, _MID_Y] + sign * edges[e, _HALF_Y] - circles[j, 1]
-            circles[j, 2] = max(circles[j, 2], math.sqrt(vx * vx + vy * vy))
+    circles = obstacle_circles(edges)
     for p in range(pop):
-        px, py = start[0], start[1]
-        positions[p, 0, 0], positions[p, 0, 1] = px, py
-        for k in range(1, count):
-            motion[k] = 0.0
-        for f in range(1, fine_count):
-            k = (f + substeps - 1) // substeps  # the sample interval (k - 1, k] holding f
-            mid = 0.5 * (heading[p, f - 1] + heading[p, f])
-            ux, uy = math.cos(mid), math.sin(mid)
-            ox, oy = px - ee_xy[f, 0], py - ee_xy[f, 1]
-            b = ux * ox + uy * oy
-            c = ox * ox + oy * oy - reach[p, f] * reach[p, f]
-            disc = b * b - c
-            if disc < 0.0:
-                stepped[p, k] = False
-                disc = 0.0
-            big = -(b + math.copysign(math.sqrt(disc), b if b != 0.0 else 1.0))
-            step = c / big if big != 0.0 else 0.0
-            px, py = px + step * ux, py + step * uy
-            if f % substeps == 0:
-                positions[p, k, 0], positions[p, k, 1] = px, py
-            motion[k] += abs(step) + half_diagonal * abs(heading[p, f] - heading[p, f - 1])
-        if edges.shape[0] == 0:
-            continue
-        for k in range(count):
-            sweep = motion[k]
-            if k + 1 < count and motion[k + 1] > sweep:
-                sweep = motion[k + 1]
-            grow = margin + 0.5 * sweep
-            near = False
-            for j in range(polygons):
-                dx = positions[p, k, 0] - circles[j, 0]
-                dy = positions[p, k, 1] - circles[j, 1]
-                limit = circles[j, 2] + half_diagonal + 1.5 * grow + 1e-9 * (1.0 + scale)
-                if dx * dx + dy * dy <= limit * limit:
-                    near = True
-                    break
-            if not near:
-                continue
-            hits[p, k] = _footprint_hits(
-                positions[p, k, 0], positions[p, k, 1], heading[p, k * substeps],
-                half_length + grow,
-                half_width + grow, edges, scale,
-            )  # fmt: skip
-    return positions, stepped, hits
+        _step_one(
+            start, heading[p], ee_xy, reach[p], half_diagonal, substeps, positions[p],
+            stepped[p], motion,
+        )  # fmt: skip
+        _sample_hits(
+            positions[p], heading[p], motion, edges, scale, circles, half_length, half_width,
+            margin, half_diagonal, substeps, hits[p], depth[p],
+        )  # fmt: skip
+    return positions, stepped, hits, depth
 
 
 @_jit(inline=True)
@@ -386,6 +479,18 @@ def _start_motion(rate: float, acc: float, settle: float, t: float) -> tuple[flo
     w_2 = -420.0 * u * u * (1.0 - u) ** 2 * (1.0 - 2.0 * u) / (settle * settle)
     p, p_1 = rate * t + 0.5 * acc * t * t, rate + acc * t
     return p * w, p_1 * w + p * w_1, acc * w + 2.0 * p_1 * w_1 + p * w_2
+
+
+@_jit(inline=True)
+def _encoded_value(
+    start: np.ndarray, goal: float, x: np.ndarray, first: int, terms: int, settle: float,
+    t: float, sigma: float, basis: np.ndarray, i: int,
+) -> float:  # fmt: skip
+    """An encoded joint's value at fine point i (general.GeneralMotion.encoded, position)."""
+    value = start[0] + (goal - start[0]) * sigma + _start_motion(start[1], start[2], settle, t)[0]
+    for j in range(terms):
+        value += x[first + j] * basis[0, j, i]
+    return value
 
 
 @_jit
@@ -405,9 +510,10 @@ def general_population(
     path's height at the via-points k.via_times, via_basis: (K, N) the bumps there; sigma:
     (3, F) general.goal_profile on the grid, via_sigma: (N,) its value at the via-points (the
     encoded joints are general.GeneralMotion.encoded: start value, goal step, the start
-    state's own motion dying out within the settle gene x[:, -1], shape bumps). Returns cost
-    (P,) (inf where invalid), valid, violation, total torque and the sum of w over the
-    via-points (P,).
+    state's own motion dying out within the settle gene x[:, -1], shape bumps). Between the
+    samples the platform pass needs only the heading and the reach rho, so only their values
+    are computed there; at the samples every rate too. Returns cost (P,) (inf where
+    invalid), valid, violation, total torque and the sum of w over the via-points (P,).
     """
     pop, fine_count = x.shape[0], times.shape[0]
     count = (fine_count - 1) // substeps + 1
@@ -418,33 +524,23 @@ def general_population(
     violation = np.empty(pop)
     total = np.empty(pop)
     w_sum = np.empty(pop)
-    th = np.empty((3, fine_count))
-    sh = np.empty((3, fine_count))
-    el = np.empty((3, fine_count))
-    rho = np.empty((3, fine_count))
-    elbow_ok = np.empty(fine_count, dtype=np.bool_)
-    heading = np.empty((1, fine_count))
-    reach = np.empty((1, fine_count))
+    th = np.empty((3, count))  # heading, shoulder, elbow and rho with rates, at the samples
+    sh = np.empty((3, count))
+    el = np.empty((3, count))
+    rho = np.empty((3, count))
+    elbow_ok = np.empty(count, dtype=np.bool_)
+    heading_f = np.empty(fine_count)  # heading and rho on the sub-step grid
+    reach_f = np.empty(fine_count)
+    platform = np.empty((count, 2))
+    stepped = np.empty(count, dtype=np.bool_)
+    hits = np.empty(count, dtype=np.bool_)
+    depth = np.empty(count)
+    motion = np.empty(count)
+    edges, scale = k.obstacles.edges, k.obstacles.scale
+    circles = obstacle_circles(edges)
     q, qd, qdd, tau = np.empty(6), np.empty(6), np.empty(6), np.empty(5)
     for p in range(pop):
         tau_s = x[p, 2 + 2 * terms]
-        for joint in range(2):
-            start = heading_start if joint == 0 else shoulder_start
-            out = th if joint == 0 else sh
-            span = x[p, joint] - start[0]
-            first = 2 + joint * terms
-            for i in range(fine_count):
-                a = start[0] + span * sigma[0, i]
-                b = span * sigma[1, i]
-                c = span * sigma[2, i]
-                own = _start_motion(start[1], start[2], tau_s, times[i])
-                a, b, c = a + own[0], b + own[1], c + own[2]
-                for j in range(terms):
-                    amplitude = x[p, first + j]
-                    a += amplitude * basis[0, j, i]
-                    b += amplitude * basis[1, j, i]
-                    c += amplitude * basis[2, j, i]
-                out[0, i], out[1, i], out[2, i] = a, b, c
         w_via = 0.0  # the paper's figure: w at the via-points (shoulder and elbow only)
         for i in range(k.via_times.shape[0]):
             th5 = shoulder_start[0] + (x[p, 1] - shoulder_start[0]) * via_sigma[i]
@@ -458,8 +554,38 @@ def general_population(
             w_via += abs(l5 * l6 * math.sin(elbow) * reach_via)
         w_sum[p] = w_via
         for i in range(fine_count):
+            if i % substeps != 0:  # between samples: the heading and rho only
+                heading_f[i] = _encoded_value(
+                    heading_start, x[p, 0], x[p], 2, terms, tau_s, times[i], sigma[0, i],
+                    basis, i,
+                )  # fmt: skip
+                th5 = _encoded_value(
+                    shoulder_start, x[p, 1], x[p], 2 + terms, terms, tau_s, times[i],
+                    sigma[0, i], basis, i,
+                )  # fmt: skip
+                sine = min(max((ee_pos[i, 2] - l4 - l5 * math.sin(th5)) / l6, -1.0), 1.0)
+                # cos(theta5 + theta6) = cos(forearm), eq 45's branch: no arcsin needed
+                reach_f[i] = l5 * math.cos(th5) + l6 * branch * math.sqrt(1.0 - sine * sine)
+                continue
+            n = i // substeps
+            for joint in range(2):
+                start = heading_start if joint == 0 else shoulder_start
+                out = th if joint == 0 else sh
+                span = x[p, joint] - start[0]
+                first = 2 + joint * terms
+                a = start[0] + span * sigma[0, i]
+                b = span * sigma[1, i]
+                c = span * sigma[2, i]
+                own = _start_motion(start[1], start[2], tau_s, times[i])
+                a, b, c = a + own[0], b + own[1], c + own[2]
+                for j in range(terms):
+                    amplitude = x[p, first + j]
+                    a += amplitude * basis[0, j, i]
+                    b += amplitude * basis[1, j, i]
+                    c += amplitude * basis[2, j, i]
+                out[0, n], out[1, n], out[2, n] = a, b, c
             # elbow_from_height (eq 45) and reach_profile
-            th5, th5_d, th5_dd = sh[0, i], sh[1, i], sh[2, i]
+            th5, th5_d, th5_dd = sh[0, n], sh[1, n], sh[2, n]
             z, z_d, z_dd = ee_pos[i, 2], ee_vel[i, 2], ee_acc[i, 2]
             c5, s5 = math.cos(th5), math.sin(th5)
             sine = (z - l4 - l5 * s5) / l6
@@ -467,24 +593,28 @@ def general_population(
             sine_dd = (z_dd - l5 * (c5 * th5_dd - s5 * (th5_d * th5_d))) / l6
             clipped = min(max(sine, -1.0), 1.0)
             cosine = branch * math.sqrt(1.0 - clipped * clipped)
-            elbow_ok[i] = abs(sine) <= 1.0 and abs(cosine) >= MIN_FOREARM_COSINE
-            safe_cosine = cosine if elbow_ok[i] else 1.0
+            elbow_ok[n] = abs(sine) <= 1.0 and abs(cosine) >= MIN_FOREARM_COSINE
+            safe_cosine = cosine if elbow_ok[n] else 1.0
             forearm = math.asin(clipped) if branch > 0 else math.pi - math.asin(clipped)
             forearm_d = sine_d / safe_cosine
             forearm_dd = (sine_dd + clipped * (forearm_d * forearm_d)) / safe_cosine
-            el[0, i] = _wrap(forearm - th5)
-            el[1, i], el[2, i] = forearm_d - th5_d, forearm_dd - th5_dd
-            th56, th56_d, th56_dd = th5 + el[0, i], th5_d + el[1, i], th5_dd + el[2, i]
+            el[0, n] = _wrap(forearm - th5)
+            el[1, n], el[2, n] = forearm_d - th5_d, forearm_dd - th5_dd
+            th56, th56_d, th56_dd = th5 + el[0, n], th5_d + el[1, n], th5_dd + el[2, n]
             c56, s56 = math.cos(th56), math.sin(th56)
-            rho[0, i] = l5 * c5 + l6 * c56
-            rho[1, i] = -l5 * s5 * th5_d - l6 * s56 * th56_d
-            rho[2, i] = -l5 * (c5 * (th5_d * th5_d) + s5 * th5_dd) - l6 * (
+            rho[0, n] = l5 * c5 + l6 * c56
+            rho[1, n] = -l5 * s5 * th5_d - l6 * s56 * th56_d
+            rho[2, n] = -l5 * (c5 * (th5_d * th5_d) + s5 * th5_dd) - l6 * (
                 c56 * (th56_d * th56_d) + s56 * th56_dd
             )
-            heading[0, i], reach[0, i] = th[0, i], rho[0, i]
-        platform, stepped, hits = step_platforms(
-            k.start_xy, heading, ee_pos[:, :2], reach, k.obstacles, k.half_length,
-            k.half_width, k.margin, half_diagonal, substeps,
+            heading_f[i], reach_f[i] = th[0, n], rho[0, n]
+        _step_one(
+            k.start_xy, heading_f, ee_pos[:, :2], reach_f, half_diagonal, substeps, platform,
+            stepped, motion,
+        )  # fmt: skip
+        _sample_hits(
+            platform, heading_f, motion, edges, scale, circles, k.half_length, k.half_width,
+            k.margin, half_diagonal, substeps, hits, depth,
         )  # fmt: skip
         bad_total = 0.0
         effort_total = 0.0
@@ -493,10 +623,10 @@ def general_population(
         previous_deficit = 0.0
         for n in range(count):
             i = n * substeps  # the sample's index on the sub-step grid
-            t_h, t_hd, t_hdd = th[0, i], th[1, i], th[2, i]
-            r, r_d, r_dd = rho[0, i], rho[1, i], rho[2, i]
+            t_h, t_hd, t_hdd = th[0, n], th[1, n], th[2, n]
+            r, r_d, r_dd = rho[0, n], rho[1, n], rho[2, n]
             # platform_speed (eq 46)
-            px, py = platform[0, n, 0], platform[0, n, 1]
+            px, py = platform[n, 0], platform[n, 1]
             ex, ey = ee_pos[i, 0], ee_pos[i, 1]
             evx, evy = ee_vel[i, 0], ee_vel[i, 1]
             eax, eay = ee_acc[i, 0], ee_acc[i, 1]
@@ -526,13 +656,13 @@ def general_population(
             yaw = _wrap(math.atan2(d1, d0) - t_h)
             yaw_d = cross / norm2 - t_hd
             yaw_dd = (cross_d * norm2 - cross * norm2_d) / (norm2 * norm2) - t_hdd
-            q[0], q[1], q[2], q[3], q[4], q[5] = px, py, t_h, yaw, sh[0, i], el[0, i]
-            qd[0], qd[1], qd[2], qd[3], qd[4], qd[5] = pvx, pvy, t_hd, yaw_d, sh[1, i], el[1, i]
+            q[0], q[1], q[2], q[3], q[4], q[5] = px, py, t_h, yaw, sh[0, n], el[0, n]
+            qd[0], qd[1], qd[2], qd[3], qd[4], qd[5] = pvx, pvy, t_hd, yaw_d, sh[1, n], el[1, n]
             qdd[0], qdd[1], qdd[2] = pax, pay, t_hdd
-            qdd[3], qdd[4], qdd[5] = yaw_dd, sh[2, i], el[2, i]
+            qdd[3], qdd[4], qdd[5] = yaw_dd, sh[2, n], el[2, n]
             phi = yaw + t_h
-            c6, s6 = math.cos(el[0, i]), math.sin(el[0, i])
-            c5, s5 = math.cos(sh[0, i]), math.sin(sh[0, i])
+            c6, s6 = math.cos(el[0, n]), math.sin(el[0, n])
+            c5, s5 = math.cos(sh[0, n]), math.sin(sh[0, n])
             _actuator_torques(k, qd, qdd, ux, uy, math.cos(phi), math.sin(phi), c5, s5, c6, s6, tau)
             finite = True
             for m in range(6):
@@ -541,10 +671,10 @@ def general_population(
             for m in range(5):
                 finite = finite and math.isfinite(tau[m])
             bad = 0.0
-            bad += 0.0 if elbow_ok[i] else 1.0
-            bad += 0.0 if stepped[0, n] else 1.0
+            bad += 0.0 if elbow_ok[n] else 1.0
+            bad += 0.0 if stepped[n] else 1.0
             bad += 0.0 if speed_ok else 1.0
-            bad += 1.0 if hits[0, n] else 0.0
+            bad += (HIT_FLOOR + depth[n] / bound_scale) if hits[n] else 0.0
             if finite:
                 excess = 0.0
                 for m in range(3):
@@ -561,7 +691,7 @@ def general_population(
             effort = 0.0
             for m in range(5):
                 effort += tau[m] * tau[m]
-            w = abs(l5 * l6 * math.sin(el[0, i]) * r)
+            w = abs(l5 * l6 * math.sin(el[0, n]) * r)
             deficit = k.max_manipulability - w
             if n > 0:
                 h = times[i] - times[i - substeps]

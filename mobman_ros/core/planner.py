@@ -183,24 +183,32 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
     return [candidates[i] for i in [0, *rest][:CANDIDATES_TRIED]]
 
 
+# The search each method runs unless the caller names one: the paper's GA for the paper's
+# method, CMA-ES from the inverse-kinematics seeds for the general one (optimizers/cmaes.py).
+METHOD_OPTIMIZERS = {"paper": "genetic", "general": "cmaes"}
+
+
 def plan_scenario(
     scenario: Scenario,
     *,
-    optimizer: str = "genetic",
+    optimizer: str | None = None,
     on_generation: Callable[[GenerationRecord], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     problem: PlanningProblem | None = None,
     start_rates: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PlanResult:
     """Check up front, optimise, sample and check; raises the core's input errors
-    (:mod:`mobman_ros.core.errors`) for unplannable input. start_rates: ``(qd, qdd)`` (6,)
-    each of the running plan at a handover, which the plan must start with (checked)."""
+    (:mod:`mobman_ros.core.errors`) for unplannable input. optimizer: a key of OPTIMIZERS,
+    default the method's own (METHOD_OPTIMIZERS); both GA and CMA-ES spend the budget of
+    ``scenario.ga`` (population x generations). start_rates: ``(qd, qdd)`` (6,) each of the
+    running plan at a handover, which the plan must start with (checked)."""
     started = time.perf_counter()
     problem = problem or PlanningProblem(scenario)
     check_request(problem)
+    optimizer = optimizer or METHOD_OPTIMIZERS[scenario.method]
     run = OPTIMIZERS[optimizer]
     hooks = {"on_generation": on_generation, "should_stop": should_stop, "keep": CANDIDATES_KEPT}
-    if optimizer == "genetic":
+    if optimizer in ("genetic", "cmaes"):
         if problem.general is not None:
             hooks["initial"] = problem.general.initial_guesses()
         result = run(problem, scenario.ga, **hooks)

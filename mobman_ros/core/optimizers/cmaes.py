@@ -1,0 +1,226 @@
+"""CMA-ES from seeds, ranking infeasible samples by their violation: the general method's search.
+
+The general method (:mod:`mobman_ros.core.general`) scores every publication gate inside the
+search and grades an infeasible individual by its ``violation``; its feasible motions lie
+mostly near its seeds, the neutral motions derived from the path by inverse kinematics
+(:meth:`~mobman_ros.core.general.GeneralMotion.initial_guesses`). The paper's binary GA
+(:mod:`.genetic`) explores the whole box but cannot refine a motion locally: on the
+robustness benchmark (README, Benchmarks, row 6) it missed feasible motions that a CMA-ES
+started at a seed found within a few hundred evaluations, and its plans cost about 10 %
+more (median) at the same budget.
+
+**Strategy.** The standard (mu/mu_w, lambda)-CMA-ES of Hansen's tutorial ("The CMA
+Evolution Strategy: A Tutorial", 2016) with its default constants, in coordinates scaled to
+the box ``[lower, upper] -> [0, 1]^D``: sampling ``z_k = m + sigma B D n_k``; the objective
+sees ``lower + (upper - lower) reflect(z_k)`` (the line folded onto [0, 1], a continuous
+bound handling; the update uses the unfolded ``z_k``); cumulative step-size adaptation,
+rank-one and rank-mu covariance updates.
+
+**Ranking.** Feasible samples first, by cost (eq 21; torque bounds are hard in the general
+method, so no penalty applies), then the infeasible ones by their violation (lower is
+closer to feasible): the graded violation leads a run to feasibility.
+
+**Runs.** :func:`run_seeded_cmaes` spends ``population_size x generations`` evaluations of
+the :class:`~.genetic.GeneticSettings` it is given (the paper's budget, 2,000 by default)
+in runs of ``POPULATION`` samples a generation, ``SIGMA`` initial step: one run from each
+seed in turn, then from uniform random means. A run ends when it converges (spread below
+``TOL_X``, best keys flat) or, while nothing feasible has been seen, when it has spent its
+share of the budget (``1 / (seeds + 1)`` each), so one seed stuck in an infeasible basin
+does not take the budget from the others. Reproducible by ``settings.seed``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.optimizers.base import (
+    CandidateArchive,
+    Objective,
+    OnGeneration,
+    OptimizerResult,
+    ShouldStop,
+    archive_result,
+    batch_record,
+    checked_bounds,
+    checked_evaluation,
+    usable,
+)
+from mobman_ros.core.optimizers.genetic import GeneticSettings
+
+TOL_X = 1e-6  # end a run when sigma * max std < this, in box units (1e-6 of each range)
+TOL_KEY = 1e-12  # end a run when the best keys of recent batches differ by less (relative)
+MAX_CONDITION = 1e14  # end a run when the covariance's condition number exceeds this
+# Samples per generation and initial step (box units) of run_seeded_cmaes: chosen among
+# 12 / 24 samples x 0.2 / 0.3 on the robustness benchmark's failures (README, row 6).
+POPULATION = 24
+SIGMA = 0.3
+
+
+def reflect(z: np.ndarray) -> np.ndarray:
+    """Fold the real line onto [0, 1]: identity inside, mirrored at every integer."""
+    t = np.mod(z, 2.0)
+    return np.where(t <= 1.0, t, 2.0 - t)
+
+
+class CmaStrategy:
+    """The state of one CMA-ES run in box coordinates (D dimensions, population lam)."""
+
+    def __init__(self, mean: np.ndarray, sigma: float, lam: int) -> None:
+        d = mean.size
+        self.mean, self.sigma, self.lam = mean.copy(), sigma, lam
+        mu = lam // 2
+        weights = math.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+        self.weights = weights / weights.sum()
+        self.mu_eff = 1.0 / float(np.sum(self.weights**2))
+        self.c_sigma = (self.mu_eff + 2) / (d + self.mu_eff + 5)
+        self.d_sigma = 1 + 2 * max(0.0, math.sqrt((self.mu_eff - 1) / (d + 1)) - 1) + self.c_sigma
+        self.c_c = (4 + self.mu_eff / d) / (d + 4 + 2 * self.mu_eff / d)
+        self.c_1 = 2 / ((d + 1.3) ** 2 + self.mu_eff)
+        self.c_mu = min(
+            1 - self.c_1, 2 * (self.mu_eff - 2 + 1 / self.mu_eff) / ((d + 2) ** 2 + self.mu_eff)
+        )
+        self.chi_n = math.sqrt(d) * (1 - 1 / (4 * d) + 1 / (21 * d * d))
+        self.p_sigma = np.zeros(d)
+        self.p_c = np.zeros(d)
+        self.cov = np.eye(d)
+        self.axes = np.eye(d)  # B: eigenvectors of C
+        self.scales = np.ones(d)  # D: square roots of C's eigenvalues
+        self.generation = 0
+        self.best_keys: list[float] = []
+
+    def ask(self, rng: np.random.Generator) -> np.ndarray:
+        """lam samples (lam, D) around the mean."""
+        normal = rng.standard_normal((self.lam, self.mean.size))
+        return self.mean + self.sigma * (normal * self.scales) @ self.axes.T
+
+    def tell(self, z: np.ndarray, keys: np.ndarray) -> None:
+        """Update from samples z (lam, D) and their ranking keys (lam,), lower is better."""
+        d = self.mean.size
+        mu = self.weights.size
+        order = np.argsort(keys, kind="stable")[:mu]
+        steps = (z[order] - self.mean) / self.sigma
+        old_mean = self.mean
+        self.mean = old_mean + self.sigma * (self.weights @ steps)
+        y = (self.mean - old_mean) / self.sigma
+        inv_sqrt = self.axes @ np.diag(1.0 / self.scales) @ self.axes.T  # C^(-1/2)
+        self.p_sigma = (1 - self.c_sigma) * self.p_sigma + math.sqrt(
+            self.c_sigma * (2 - self.c_sigma) * self.mu_eff
+        ) * (inv_sqrt @ y)
+        self.generation += 1
+        norm = float(np.linalg.norm(self.p_sigma))
+        decay = 1 - (1 - self.c_sigma) ** (2 * self.generation)
+        h_sigma = norm / math.sqrt(decay) / self.chi_n < 1.4 + 2 / (d + 1)
+        self.p_c = (1 - self.c_c) * self.p_c + h_sigma * math.sqrt(
+            self.c_c * (2 - self.c_c) * self.mu_eff
+        ) * y
+        rank_mu = (steps.T * self.weights) @ steps
+        correction = (1 - h_sigma) * self.c_c * (2 - self.c_c)
+        self.cov = (
+            (1 - self.c_1 - self.c_mu) * self.cov
+            + self.c_1 * (np.outer(self.p_c, self.p_c) + correction * self.cov)
+            + self.c_mu * rank_mu
+        )
+        self.sigma *= math.exp((self.c_sigma / self.d_sigma) * (norm / self.chi_n - 1))
+        self.cov = (self.cov + self.cov.T) / 2
+        eigenvalues, self.axes = np.linalg.eigh(self.cov)
+        self.scales = np.sqrt(np.maximum(eigenvalues, 1e-300))
+        self.best_keys.append(float(np.min(keys)))
+
+    def done(self) -> bool:
+        """The run has converged or degenerated: spread below TOL_X, condition above
+        MAX_CONDITION, or the best keys flat over the last generations."""
+        if self.sigma * float(np.max(np.sqrt(np.diag(self.cov)))) < TOL_X:
+            return True
+        if (self.scales.max() / self.scales.min()) ** 2 > MAX_CONDITION:
+            return True
+        window = 10 + int(math.ceil(30 * self.mean.size / self.lam))
+        recent = np.array(self.best_keys[-window:])
+        if len(self.best_keys) >= window and np.all(np.isfinite(recent)):
+            spread = float(recent.max() - recent.min())
+            return spread <= TOL_KEY * max(1.0, float(np.abs(recent).max()))
+        return not math.isfinite(self.sigma)
+
+
+def feasibility_keys(evaluation) -> np.ndarray:
+    """Ranking keys (P,) of an evaluated batch, lower is better: the rank of each sample
+    when the feasible ones come first by cost, then the infeasible ones by violation
+    (their cost when the objective grades none)."""
+    feasible = usable(evaluation)
+    violation = getattr(evaluation, "violation", None)
+    second = np.asarray(evaluation.cost if violation is None else violation, dtype=float)
+    second = np.where(np.isfinite(second), second, np.inf)
+    order = np.lexsort((np.where(feasible, evaluation.cost, second), ~feasible))
+    keys = np.empty(order.size)
+    keys[order] = np.arange(order.size)
+    return keys
+
+
+def run_seeded_cmaes(
+    objective: Objective,
+    settings: GeneticSettings | None = None,
+    *,
+    on_generation: OnGeneration | None = None,
+    should_stop: ShouldStop | None = None,
+    keep: int = 10,
+    initial: np.ndarray | None = None,
+) -> OptimizerResult:
+    """Minimise ``objective`` by CMA-ES runs from the seeds ``initial`` (M, D), then from
+    random means, within ``population_size x generations`` evaluations of ``settings``
+    (module docstring). ``should_stop()`` is asked before every batch, ``on_generation``
+    gets each batch's record; ``keep``: size of the candidate archive."""
+    settings = GeneticSettings() if settings is None else settings
+    if not isinstance(settings, GeneticSettings):
+        raise ScenarioError(f"settings must be GeneticSettings, got {type(settings).__name__}")
+    lower, upper = checked_bounds(objective)
+    span = np.where(upper > lower, upper - lower, 1.0)
+    seeds = [] if initial is None else [np.asarray(s, dtype=float) for s in initial]
+    budget = settings.population_size * settings.generations
+    rng = np.random.default_rng(settings.seed)
+    archive = CandidateArchive(lower.size, keep, settings.penalty_fraction)
+    history = []
+    start = time.perf_counter()
+    done, runs, cancelled, found = 0, 0, False, False
+    while done < budget and not cancelled:
+        if runs < len(seeds):
+            mean = np.clip((seeds[runs] - lower) / span, 0.0, 1.0)
+        else:
+            mean = rng.random(lower.size)
+        runs += 1
+        share = budget * runs / (len(seeds) + 1)  # a seed run's end while nothing is feasible
+        strategy = CmaStrategy(mean, SIGMA, POPULATION)
+        while done < budget:
+            if should_stop is not None and should_stop():
+                cancelled = True
+                break
+            z = strategy.ask(rng)[: budget - done]
+            x = np.clip(lower + span * reflect(z), lower, upper)
+            evaluation = checked_evaluation(objective.evaluate(x), len(x))
+            done += len(x)
+            archive.add(x, evaluation)
+            found = found or bool(usable(evaluation).any())
+            record = batch_record(
+                len(history), evaluation, archive, done, time.perf_counter() - start
+            )
+            history.append(record)
+            if on_generation is not None:
+                on_generation(record)
+            if len(x) < strategy.lam:
+                break
+            strategy.tell(z, feasibility_keys(evaluation))
+            if strategy.done() or (not found and runs <= len(seeds) and done >= share):
+                break
+    return archive_result(archive, history, done, cancelled, start)
+
+
+__all__ = [
+    "POPULATION",
+    "SIGMA",
+    "CmaStrategy",
+    "feasibility_keys",
+    "reflect",
+    "run_seeded_cmaes",
+]

@@ -8,9 +8,9 @@ sequence per request index so a request does not depend on how many came before)
   [0.2, 1.0] rad, elbow in [-2.2, -0.6] rad (elbow up) with the forearm pointing away
   from the column (``cos(theta5 + theta6) >= 0.3``, else drawn again), all rates zero.
   In motion (every third request): a handover at a uniform time in [0.3, 0.8] T into a
-  *running plan*, the general method's plan of an at-rest request drawn as above (a
-  straight 1 to 3 m path in 4 to 6 s); the new request starts from that plan's ``q, qd,
-  qdd`` there.
+  *running plan*, the general method's plan (searched by the paper's GA, fixed whatever
+  the planner's own search) of an at-rest request drawn as above (a straight 1 to 3 m
+  path in 4 to 6 s); the new request starts from that plan's ``q, qd, qdd`` there.
 - *Path.* 1 to 6 waypoints (uniform), total length L uniform in [0.5, 6] m, measured
   along the polyline from the current end effector through the waypoints. The first
   waypoint is offset from the end effector by 0 to 0.5 m (uniform, random direction;
@@ -207,7 +207,9 @@ def _running_plan(rng: np.random.Generator):
         end = ee + rng.uniform(1.0, 3.0) * np.array([np.cos(angle), np.sin(angle), 0.0])
         scenario = scenario_from_state(template, q, end[None, :], duration=rng.uniform(4.0, 6.0))
         try:
-            result = plan_scenario(scenario)
+            # by the GA the general method searched with until CMA-ES replaced it, so that
+            # the running plans (hence the requests) do not change with the search under test
+            result = plan_scenario(scenario, optimizer="genetic")
         except PlanningInputError:
             continue
         if result.plan is not None:
@@ -215,22 +217,23 @@ def _running_plan(rng: np.random.Generator):
     return None
 
 
+def request(index: int, seed: int = SEED) -> Request:
+    """Request ``index`` of the generator (its own draws: ``default_rng([seed, index])``)."""
+    rng = np.random.default_rng([seed, index])
+    if index % 3 == 2:
+        plan = _running_plan(rng)
+        if plan is not None:
+            t_h = rng.uniform(0.3, 0.8) * plan.duration
+            q, qd, qdd = state_at(plan, t_h)
+            tau = actuator_torques(_template().robot, q, qd, qdd)
+            return _request(rng, index, q, qd, qdd, "motion", tau)
+    q = _rest_state(rng)
+    return _request(rng, index, q, None, None, "rest", None)
+
+
 def requests(count: int = COUNT, seed: int = SEED) -> list[Request]:
     """The generated requests (see the module docstring); deterministic in (count, seed)."""
-    out = []
-    for index in range(count):
-        rng = np.random.default_rng([seed, index])
-        if index % 3 == 2:
-            plan = _running_plan(rng)
-            if plan is not None:
-                t_h = rng.uniform(0.3, 0.8) * plan.duration
-                q, qd, qdd = state_at(plan, t_h)
-                tau = actuator_torques(_template().robot, q, qd, qdd)
-                out.append(_request(rng, index, q, qd, qdd, "motion", tau))
-                continue
-        q = _rest_state(rng)
-        out.append(_request(rng, index, q, None, None, "rest", None))
-    return out
+    return [request(index, seed) for index in range(count)]
 
 
 def _sampled_cost(problem: PlanningProblem, plan) -> float:

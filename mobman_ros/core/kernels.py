@@ -528,6 +528,7 @@ def general_population(
     sh = np.empty((3, count))
     el = np.empty((3, count))
     rho = np.empty((3, count))
+    trig = np.empty((4, count))  # cos, sin of the shoulder and of the forearm, at the samples
     elbow_ok = np.empty(count, dtype=np.bool_)
     heading_f = np.empty(fine_count)  # heading and rho on the sub-step grid
     reach_f = np.empty(fine_count)
@@ -600,8 +601,11 @@ def general_population(
             forearm_dd = (sine_dd + clipped * (forearm_d * forearm_d)) / safe_cosine
             el[0, n] = _wrap(forearm - th5)
             el[1, n], el[2, n] = forearm_d - th5_d, forearm_dd - th5_dd
-            th56, th56_d, th56_dd = th5 + el[0, n], th5_d + el[1, n], th5_dd + el[2, n]
-            c56, s56 = math.cos(th56), math.sin(th56)
+            th56_d, th56_dd = th5_d + el[1, n], th5_dd + el[2, n]
+            # theta5 + theta6 is the forearm's angle (mod 2 pi): its cosine and sine are eq
+            # 45's cosine and sine
+            c56, s56 = cosine, clipped
+            trig[0, n], trig[1, n], trig[2, n], trig[3, n] = c5, s5, c56, s56
             rho[0, n] = l5 * c5 + l6 * c56
             rho[1, n] = -l5 * s5 * th5_d - l6 * s56 * th56_d
             rho[2, n] = -l5 * (c5 * (th5_d * th5_d) + s5 * th5_dd) - l6 * (
@@ -654,16 +658,18 @@ def general_population(
             cross_d = d0 * da1 - d1 * da0
             norm2_d = 2 * (d0 * dv0 + d1 * dv1)
             yaw = _wrap(math.atan2(d1, d0) - t_h)
+            distance = math.sqrt(norm2)  # phi = theta3 + theta4 is the direction of (d0, d1)
             yaw_d = cross / norm2 - t_hd
             yaw_dd = (cross_d * norm2 - cross * norm2_d) / (norm2 * norm2) - t_hdd
             q[0], q[1], q[2], q[3], q[4], q[5] = px, py, t_h, yaw, sh[0, n], el[0, n]
             qd[0], qd[1], qd[2], qd[3], qd[4], qd[5] = pvx, pvy, t_hd, yaw_d, sh[1, n], el[1, n]
             qdd[0], qdd[1], qdd[2] = pax, pay, t_hdd
             qdd[3], qdd[4], qdd[5] = yaw_dd, sh[2, n], el[2, n]
-            phi = yaw + t_h
-            c6, s6 = math.cos(el[0, n]), math.sin(el[0, n])
-            c5, s5 = math.cos(sh[0, n]), math.sin(sh[0, n])
-            _actuator_torques(k, qd, qdd, ux, uy, math.cos(phi), math.sin(phi), c5, s5, c6, s6, tau)
+            # theta6 = forearm - theta5: its cosine and sine by the angle difference
+            c5, s5, c56, s56 = trig[0, n], trig[1, n], trig[2, n], trig[3, n]
+            c6, s6 = c56 * c5 + s56 * s5, s56 * c5 - c56 * s5
+            c_phi, s_phi = d0 / distance, d1 / distance
+            _actuator_torques(k, qd, qdd, ux, uy, c_phi, s_phi, c5, s5, c6, s6, tau)
             finite = True
             for m in range(6):
                 finite = finite and math.isfinite(q[m]) and math.isfinite(qd[m])
@@ -691,7 +697,7 @@ def general_population(
             effort = 0.0
             for m in range(5):
                 effort += tau[m] * tau[m]
-            w = abs(l5 * l6 * math.sin(el[0, n]) * r)
+            w = abs(l5 * l6 * s6 * r)
             deficit = k.max_manipulability - w
             if n > 0:
                 h = times[i] - times[i - substeps]

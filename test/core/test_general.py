@@ -183,3 +183,31 @@ def test_the_footprint_swept_between_samples_stays_clear(planned):
         motion.q[:, :2], motion.q[:, 2], r.platform_length, r.platform_width
     )
     assert not hits.any()
+
+
+def test_a_hits_depth_is_the_footprints_overlap_with_the_obstacle():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    obstacles = kernels.obstacle_edges([square])
+    a, b = 0.7, 0.5  # half extents of the footprint, m
+    for centre_x, depth in ((-0.8, 0.0), (-0.6, 0.1), (-0.4, 0.3), (0.2, 0.9)):
+        # heading 0: the footprint spans [x - a, x + a] over the square's left edge
+        found = kernels._overlap_depth(centre_x, 0.5, 0.0, a, b, obstacles.edges)
+        hit = kernels._footprint_hits(centre_x, 0.5, 0.0, a, b, obstacles.edges, 1.0)
+        assert found == pytest.approx(depth, abs=1e-12)
+        assert hit == (depth > 0)
+    # turned by 90 degrees the footprint's half width spans x: 0.5 from the centre
+    assert kernels._overlap_depth(-0.3, 0.5, np.pi / 2, a, b, obstacles.edges) == (
+        pytest.approx(0.2, abs=1e-12)
+    )
+
+
+def test_distinct_rows_match_numpys_unique():
+    from mobman_ros.core.problem import _distinct_rows
+
+    rng = np.random.default_rng(6)
+    for _ in range(50):
+        x = rng.integers(0, 3, size=(int(rng.integers(1, 30)), 3)).astype(float)
+        rows, inverse = _distinct_rows(x)
+        expected, expected_inverse = np.unique(x, axis=0, return_inverse=True)
+        np.testing.assert_array_equal(rows, expected)
+        np.testing.assert_array_equal(inverse, expected_inverse.ravel())

@@ -23,10 +23,12 @@ closer to feasible): the graded violation leads a run to feasibility.
 **Runs.** :func:`run_seeded_cmaes` spends ``population_size x generations`` evaluations of
 the :class:`~.genetic.GeneticSettings` it is given (the paper's budget, 2,000 by default)
 in runs of ``POPULATION`` samples a generation, ``SIGMA`` initial step: one run from each
-seed in turn, then from uniform random means. A run ends when it converges (spread below
-``TOL_X``, best keys flat) or, while nothing feasible has been seen, when it has spent its
-share of the budget (``1 / (seeds + 1)`` each), so one seed stuck in an infeasible basin
-does not take the budget from the others. Reproducible by ``settings.seed``.
+seed in turn, then from uniform random means. A run lasts :func:`run_generations`
+generations (14, 336 evaluations, for the general genome's 9 genes), less when it
+converges (spread below ``TOL_X``) or, while nothing feasible has been seen, when it has
+spent its share of the budget (``1 / (seeds + 1)`` each), so one seed stuck in an
+infeasible basin does not take the budget from the others; short runs from several starts
+found cheaper plans than one long run on the benchmark. Reproducible by ``settings.seed``.
 """
 
 from __future__ import annotations
@@ -130,6 +132,15 @@ class CmaStrategy:
         self.scales = np.sqrt(np.maximum(eigenvalues, 1e-300))
         self.best_keys.append(float(np.min(keys)))
 
+    def converged(self) -> bool:
+        """The spread fell below TOL_X or the covariance degenerated (condition above
+        MAX_CONDITION, or a non-finite step)."""
+        if self.sigma * float(np.max(np.sqrt(np.diag(self.cov)))) < TOL_X:
+            return True
+        if (self.scales.max() / self.scales.min()) ** 2 > MAX_CONDITION:
+            return True
+        return not math.isfinite(self.sigma)
+
     def done(self) -> bool:
         """The run has converged or degenerated: spread below TOL_X, condition above
         MAX_CONDITION, or the best keys flat over the last generations."""
@@ -143,6 +154,12 @@ class CmaStrategy:
             spread = float(recent.max() - recent.min())
             return spread <= TOL_KEY * max(1.0, float(np.abs(recent).max()))
         return not math.isfinite(self.sigma)
+
+
+def run_generations(dimension: int, population: int = POPULATION) -> int:
+    """Generations of one run of :func:`run_seeded_cmaes`: ``10 + ceil(30 D / lambda)``
+    (the window over which the bench's CMA-ES judges its best key flat)."""
+    return 10 + int(math.ceil(30 * dimension / population))
 
 
 def feasibility_keys(evaluation) -> np.ndarray:
@@ -192,6 +209,7 @@ def run_seeded_cmaes(
         runs += 1
         share = budget * runs / (len(seeds) + 1)  # a seed run's end while nothing is feasible
         strategy = CmaStrategy(mean, SIGMA, POPULATION)
+        length = run_generations(lower.size)
         while done < budget:
             if should_stop is not None and should_stop():
                 cancelled = True
@@ -211,7 +229,9 @@ def run_seeded_cmaes(
             if len(x) < strategy.lam:
                 break
             strategy.tell(z, feasibility_keys(evaluation))
-            if strategy.done() or (not found and runs <= len(seeds) and done >= share):
+            if strategy.generation >= length or strategy.converged():
+                break
+            if not found and runs <= len(seeds) and done >= share:
                 break
     return archive_result(archive, history, done, cancelled, start)
 
@@ -222,5 +242,6 @@ __all__ = [
     "CmaStrategy",
     "feasibility_keys",
     "reflect",
+    "run_generations",
     "run_seeded_cmaes",
 ]

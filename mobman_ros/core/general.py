@@ -261,11 +261,12 @@ class GeneralMotion:
         return out[0], out[1]
 
     # -- the whole evaluation ---------------------------------------------------------
-    def rollout(self, x: np.ndarray) -> SampledMotion:
-        """The motion of a population x (P, D) on the sample grid, with cost and violations."""
-        x = np.atleast_2d(np.asarray(x, float))
-        robot, scenario = self.robot, self.problem.scenario
-        m = self.substeps
+    def platform_pass(self, x: np.ndarray) -> tuple:
+        """The encoded joints, the elbow and the reach of genes x (P, D) at the samples and
+        the platform stepped between them: ``heading, shoulder, elbow, reach`` (profiles of
+        (P, S)), ``elbow_ok`` (P, S), ``platform`` (P, S, 2), ``stepped, hits, depth`` (P, S)
+        (:func:`step_platforms` on the sub-step grid)."""
+        robot, m = self.robot, self.substeps
         heading_f, shoulder_f = self.encoded(x, fine=True)
         z_f = tuple(a[:, 2] for a in self.ee_fine)
         elbow_f, elbow_ok_f = elbow_from_height(robot, shoulder_f, z_f, self.problem.branch)
@@ -278,7 +279,7 @@ class GeneralMotion:
             self._edges,
             0.5 * robot.platform_length,
             0.5 * robot.platform_width,
-            scenario.safety_margin,
+            self.problem.scenario.safety_margin,
             self._half_diagonal,
             m,
         )
@@ -287,6 +288,15 @@ class GeneralMotion:
             for profile in (heading_f, shoulder_f, elbow_f, reach_f)
         )
         elbow_ok = elbow_ok_f[..., ::m]
+        return heading, shoulder, elbow, reach, elbow_ok, platform, stepped, hits, depth
+
+    def rollout(self, x: np.ndarray) -> SampledMotion:
+        """The motion of a population x (P, D) on the sample grid, with cost and violations."""
+        x = np.atleast_2d(np.asarray(x, float))
+        robot, scenario = self.robot, self.problem.scenario
+        heading, shoulder, elbow, reach, elbow_ok, platform, stepped, hits, depth = (
+            self.platform_pass(x)
+        )
         q, qd, qdd, speed_ok = whole_body_state(platform, heading, shoulder, elbow, reach, self.ee)
         finite = np.all(np.isfinite(q) & np.isfinite(qd) & np.isfinite(qdd), axis=-1)
         tau = torques(self.problem, q, qd, qdd)
@@ -399,30 +409,12 @@ class GeneralMotion:
                         f"{span(over)}",
                     )
                 )
-        heading, shoulder = self.encoded(np.atleast_2d(x)[:1])
-        ee_pos, ee_vel, ee_acc = self.ee
-        z = (ee_pos[:, 2], ee_vel[:, 2], ee_acc[:, 2])
-        _, elbow_ok = elbow_from_height(robot, shoulder, z, self.problem.branch)
+        *_, elbow_ok, _, _, hits, depth = self.platform_pass(np.atleast_2d(x)[:1])
         if (~elbow_ok[0]).any():
             bad = ~elbow_ok[0]
             found.append(
                 (bad.sum(), f"the path's height is out of the arm's reach (eq 45) {span(bad)}")
             )
-        heading_f, shoulder_f = self.encoded(np.atleast_2d(x)[:1], fine=True)
-        z_f = tuple(a[:, 2] for a in self.ee_fine)
-        elbow_f, _ = elbow_from_height(robot, shoulder_f, z_f, self.problem.branch)
-        _, _, hits, depth = step_platforms(
-            self.problem.q0[:2],
-            heading_f[0],
-            self.ee_fine[0][:, :2],
-            reach_profile(robot, shoulder_f, elbow_f)[0],
-            self._edges,
-            0.5 * robot.platform_length,
-            0.5 * robot.platform_width,
-            self.problem.scenario.safety_margin,
-            self._half_diagonal,
-            self.substeps,
-        )
         hits = hits[0] & elbow_ok[0]
         if hits.any():
             found.append(

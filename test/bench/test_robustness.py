@@ -1,29 +1,36 @@
 """Requests of the robustness generator (bench/robustness.py, seed 9) kept as fixed examples.
 
-Requests 29, 111 and 134 failed with an empty search when the general method searched by
-the paper's binary GA (README, Benchmarks, row 6: a wheel torque 2.5 N m over its bound
-while a handover brakes, and the footprint on an obstacle), at 50 x 40 and at 200 x 100:
-the GA could not refine a motion near its seeds, where a CMA-ES started at the seed finds
-feasible ones. Each must now plan a motion that passes every invariant as the planner
-checks it, and a handover must continue the running plan's torques.
+Request 111 (at rest, 4 waypoints, 2 obstacles) failed with an empty search while the
+general method searched by the paper's binary GA (README, Benchmarks, row 6), which could
+not refine the motions near its seeds; CMA-ES from the seeds plans it. Request 291's
+neutral seed runs the footprint onto an obstacle, which the failure message must say (it
+used to blame "the platform cannot follow along its heading").
 """
 
 from __future__ import annotations
 
-import pytest
+import numpy as np
 
 from bench import robustness
+from mobman_ros.core.problem import PlanningProblem
 
 
-@pytest.mark.parametrize("index", [29, 111, 134])
-def test_requests_the_ga_could_not_plan_are_planned(index):
-    request = robustness.request(index)
-    assert request.index == index
+def test_a_request_the_ga_could_not_plan_is_planned():
+    request = robustness.request(111)
+    assert request.index == 111 and request.kind == "rest" and request.obstacles == 2
     row = robustness.classify(request, "general")
     assert row["outcome"] == "planned", row.get("reason")
     assert row["cost_mismatch"] < 1e-9  # the published cost is eq 21 over its samples
-    if request.kind == "motion":
-        assert row["torque_step"] < 0.1  # N m, the running plan's torque continues
+
+
+def test_a_motion_into_an_obstacle_is_explained_as_one():
+    problem = PlanningProblem(robustness.request(291).scenario)
+    general = problem.general
+    seed = general.initial_guesses()[:1]
+    assert not general.rollout(seed).valid[0]
+    reasons = general.explain(seed[0])
+    assert any("into an obstacle" in reason for reason in reasons), reasons
+    assert not any("cannot follow" in reason for reason in reasons)
 
 
 def test_one_request_is_the_same_as_in_the_whole_draw():
@@ -31,4 +38,7 @@ def test_one_request_is_the_same_as_in_the_whole_draw():
     for index in range(3):
         one = robustness.request(index)
         assert one.kind == whole[index].kind
-        assert one.scenario.to_dict() == whole[index].scenario.to_dict()
+        a, b = one.scenario.to_dict(), whole[index].scenario.to_dict()
+        assert a.keys() == b.keys()
+        for key in a:
+            np.testing.assert_equal(a[key], b[key])

@@ -332,6 +332,7 @@ def _summary(rows: list[dict]) -> dict:
         "handovers_planned": len(steps),
         "best_rejected": sum(r.get("rejected", 0) > 0 for r in planned),
         "cost_mismatch_max": max(mismatch) if mismatch else math.nan,
+        "costs": {str(r["index"]): r["cost"] for r in planned},  # to compare two runs
         "failures": [
             {"index": r["index"], "kind": r["kind"], "reason": r["reason"][:300]}
             for r in rows

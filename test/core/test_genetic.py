@@ -14,6 +14,7 @@ from mobman_ros.core.optimizers import (
     penalised_cost,
     run_genetic,
     run_random_search,
+    run_seeded_cmaes,
     stochastic_remainder_selection,
 )
 from mobman_ros.core.optimizers.base import CandidateArchive
@@ -370,7 +371,11 @@ def test_random_search_budget_batches_and_cancel():
 
 
 def test_registry():
-    assert OPTIMIZERS == {"genetic": run_genetic, "random": run_random_search}
+    assert OPTIMIZERS == {
+        "genetic": run_genetic,
+        "cmaes": run_seeded_cmaes,
+        "random": run_random_search,
+    }
     result = OPTIMIZERS["random"](ShiftedQuadratic(), evaluations=60)
     assert result.evaluations == 60
 

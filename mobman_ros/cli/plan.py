@@ -65,7 +65,7 @@ def build_parser() -> OneLineArgumentParser:
         "--optimizer",
         choices=sorted(OPTIMIZERS),
         default=None,
-        help="default: the method's own (general: cmaes, paper: genetic)",
+        help="default: genetic (the general method may use cmaes: README, Benchmarks 6b)",
     )
     return parser
 

@@ -32,8 +32,9 @@ and keeps the model, the dynamics, eq 21 and every MODEL.md invariant:
   normalised size of every violation; a footprint hit counts ``kernels.HIT_FLOOR`` plus
   its depth into the obstacle per ``BOUND_SCALE``) that the search uses to rank it below
   every feasible one and towards feasibility. No eq-41 regeneration.
-- **Search.** CMA-ES runs from :meth:`GeneralMotion.initial_guesses` (the neutral motions
-  the path gives by inverse kinematics), :mod:`mobman_ros.core.optimizers.cmaes`.
+- **Search.** The paper's GA with :meth:`GeneralMotion.initial_guesses` (the neutral
+  motions the path gives by inverse kinematics) in its first rows; optionally CMA-ES runs
+  from them (:mod:`mobman_ros.core.optimizers.cmaes`).
 """
 
 from __future__ import annotations

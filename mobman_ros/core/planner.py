@@ -183,9 +183,10 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
     return [candidates[i] for i in [0, *rest][:CANDIDATES_TRIED]]
 
 
-# The search each method runs unless the caller names one: the paper's GA for the paper's
-# method, CMA-ES from the inverse-kinematics seeds for the general one (optimizers/cmaes.py).
-METHOD_OPTIMIZERS = {"paper": "genetic", "general": "cmaes"}
+# The search each method runs unless the caller names one: the paper's GA for both. The
+# general method may also search by CMA-ES from its seeds ("cmaes", optimizers/cmaes.py:
+# cheaper plans, but a start moved by rounding gives another plan; README, Benchmarks 6b).
+METHOD_OPTIMIZERS = {"paper": "genetic", "general": "genetic"}
 
 
 def plan_scenario(

@@ -1,8 +1,8 @@
 """Requests of the robustness generator (bench/robustness.py, seed 9) kept as fixed examples.
 
-Request 111 (at rest, 4 waypoints, 2 obstacles) failed with an empty search while the
-general method searched by the paper's binary GA (README, Benchmarks, row 6), which could
-not refine the motions near its seeds; CMA-ES from the seeds plans it. Request 291's
+Request 111 (at rest, 4 waypoints, 2 obstacles) fails with an empty search by the general
+method's default, the paper's binary GA (README, Benchmarks, row 6), which does not refine
+the motions near its seeds; the optional CMA-ES from the seeds plans it. Request 291's
 neutral seed runs the footprint onto an obstacle, which the failure message must say (it
 used to blame "the platform cannot follow along its heading").
 """
@@ -12,15 +12,17 @@ from __future__ import annotations
 import numpy as np
 
 from bench import robustness
+from mobman_ros.core.planner import plan_scenario, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 
 
-def test_a_request_the_ga_could_not_plan_is_planned():
+def test_a_request_the_ga_could_not_plan_is_planned_by_cmaes():
     request = robustness.request(111)
     assert request.index == 111 and request.kind == "rest" and request.obstacles == 2
-    row = robustness.classify(request, "general")
-    assert row["outcome"] == "planned", row.get("reason")
-    assert row["cost_mismatch"] < 1e-9  # the published cost is eq 21 over its samples
+    problem = PlanningProblem(request.scenario)
+    result = plan_scenario(request.scenario, problem=problem, optimizer="cmaes")
+    assert result.feasible, result.message
+    assert publication_problems(problem, result.plan) == []
 
 
 def test_a_motion_into_an_obstacle_is_explained_as_one():

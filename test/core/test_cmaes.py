@@ -56,6 +56,12 @@ def test_budget_bounds_and_history():
     assert len(objective.batches[0]) == POPULATION
 
 
+def test_the_history_counts_generations_as_the_ga():
+    result = run_seeded_cmaes(Ring(), GeneticSettings(population_size=50, generations=40))
+    assert result.evaluations == 2000 and len(result.history) == 40
+    assert [h.evaluations for h in result.history][:2] == [72, 120]  # batches of 24
+
+
 def test_the_first_run_starts_at_the_first_seed():
     objective = Ring()
     seed = np.array([-4.0, 2.0, 1.0])

@@ -1,13 +1,17 @@
-"""CMA-ES from seeds, ranking infeasible samples by their violation: the general method's search.
+"""CMA-ES from seeds, ranking infeasible samples by their violation: the general method's option.
 
 The general method (:mod:`mobman_ros.core.general`) scores every publication gate inside the
-search and grades an infeasible individual by its ``violation``; its feasible motions lie
-mostly near its seeds, the neutral motions derived from the path by inverse kinematics
-(:meth:`~mobman_ros.core.general.GeneralMotion.initial_guesses`). The paper's binary GA
+search and grades an infeasible individual by its ``violation``; the feasible motions
+found for the GA's failures lay near its seeds, the neutral motions the path gives by
+inverse kinematics (:meth:`~mobman_ros.core.general.GeneralMotion.initial_guesses`). The
+paper's binary GA
 (:mod:`.genetic`) explores the whole box but cannot refine a motion locally: on the
-robustness benchmark (README, Benchmarks, row 6) it missed feasible motions that a CMA-ES
-started at a seed found within a few hundred evaluations, and its plans cost about 10 %
-more (median) at the same budget.
+robustness benchmark (README, Benchmarks, rows 6 and 6b) it missed feasible motions that a
+CMA-ES started at a seed found within a few hundred evaluations, and its plans cost about
+10 % more (median) at the same budget. It is not the default: its outcome is chaotic in
+the request (ranking infeasible samples by a violation that jumps when a sample's platform
+step fails, it turns a 1e-9 m change of the start into another plan), where the GA's
+10-bit grid gives the same plan, which the planner node's callers rely on.
 
 **Strategy.** The standard (mu/mu_w, lambda)-CMA-ES of Hansen's tutorial ("The CMA
 Evolution Strategy: A Tutorial", 2016) with its default constants, in coordinates scaled to
@@ -41,6 +45,7 @@ import numpy as np
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.optimizers.base import (
     CandidateArchive,
+    Evaluation,
     Objective,
     OnGeneration,
     OptimizerResult,
@@ -187,8 +192,10 @@ def run_seeded_cmaes(
 ) -> OptimizerResult:
     """Minimise ``objective`` by CMA-ES runs from the seeds ``initial`` (M, D), then from
     random means, within ``population_size x generations`` evaluations of ``settings``
-    (module docstring). ``should_stop()`` is asked before every batch, ``on_generation``
-    gets each batch's record; ``keep``: size of the candidate archive."""
+    (module docstring). ``should_stop()`` is asked before every batch; the history has a
+    record each time the evaluations pass a multiple of ``population_size`` (at most one a
+    batch; a GA generation's worth, so both count ``generations`` alike), each passed to
+    ``on_generation``; ``keep``: size of the candidate archive."""
     settings = GeneticSettings() if settings is None else settings
     if not isinstance(settings, GeneticSettings):
         raise ScenarioError(f"settings must be GeneticSettings, got {type(settings).__name__}")
@@ -201,6 +208,7 @@ def run_seeded_cmaes(
     history = []
     start = time.perf_counter()
     done, runs, cancelled, found = 0, 0, False, False
+    pending = []  # batches not yet in the history
     while done < budget and not cancelled:
         if runs < len(seeds):
             mean = np.clip((seeds[runs] - lower) / span, 0.0, 1.0)
@@ -220,12 +228,15 @@ def run_seeded_cmaes(
             done += len(x)
             archive.add(x, evaluation)
             found = found or bool(usable(evaluation).any())
-            record = batch_record(
-                len(history), evaluation, archive, done, time.perf_counter() - start
-            )
-            history.append(record)
-            if on_generation is not None:
-                on_generation(record)
+            pending.append(evaluation)
+            if done >= (len(history) + 1) * settings.population_size or done >= budget:
+                record = batch_record(
+                    len(history), _joined(pending), archive, done, time.perf_counter() - start
+                )
+                history.append(record)
+                pending = []
+                if on_generation is not None:
+                    on_generation(record)
             if len(x) < strategy.lam:
                 break
             strategy.tell(z, feasibility_keys(evaluation))
@@ -233,7 +244,17 @@ def run_seeded_cmaes(
                 break
             if not found and runs <= len(seeds) and done >= share:
                 break
+    if pending:  # cancelled between records
+        history.append(
+            batch_record(len(history), _joined(pending), archive, done, time.perf_counter() - start)
+        )
     return archive_result(archive, history, done, cancelled, start)
+
+
+def _joined(evaluations: list[Evaluation]) -> Evaluation:
+    """One evaluation of several batches, in order."""
+    fields = ("cost", "valid", "torque_ok")
+    return Evaluation(*(np.concatenate([getattr(e, f) for e in evaluations]) for f in fields))
 
 
 __all__ = [

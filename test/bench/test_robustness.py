@@ -1,0 +1,46 @@
+"""Requests of the robustness generator (bench/robustness.py, seed 9) kept as fixed examples.
+
+Request 111 (at rest, 4 waypoints, 2 obstacles) fails with an empty search by the general
+method's default, the paper's binary GA (README, Benchmarks, row 6), which does not refine
+the motions near its seeds; the optional CMA-ES from the seeds plans it. Request 291's
+neutral seed runs the footprint onto an obstacle, which the failure message must say (it
+used to blame "the platform cannot follow along its heading").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bench import robustness
+from mobman_ros.core.planner import plan_scenario, publication_problems
+from mobman_ros.core.problem import PlanningProblem
+
+
+def test_a_request_the_ga_could_not_plan_is_planned_by_cmaes():
+    request = robustness.request(111)
+    assert request.index == 111 and request.kind == "rest" and request.obstacles == 2
+    problem = PlanningProblem(request.scenario)
+    result = plan_scenario(request.scenario, problem=problem, optimizer="cmaes")
+    assert result.feasible, result.message
+    assert publication_problems(problem, result.plan) == []
+
+
+def test_a_motion_into_an_obstacle_is_explained_as_one():
+    problem = PlanningProblem(robustness.request(291).scenario)
+    general = problem.general
+    seed = general.initial_guesses()[:1]
+    assert not general.rollout(seed).valid[0]
+    reasons = general.explain(seed[0])
+    assert any("into an obstacle" in reason for reason in reasons), reasons
+    assert not any("cannot follow" in reason for reason in reasons)
+
+
+def test_one_request_is_the_same_as_in_the_whole_draw():
+    whole = robustness.requests(3)
+    for index in range(3):
+        one = robustness.request(index)
+        assert one.kind == whole[index].kind
+        a, b = one.scenario.to_dict(), whole[index].scenario.to_dict()
+        assert a.keys() == b.keys()
+        for key in a:
+            np.testing.assert_equal(a[key], b[key])

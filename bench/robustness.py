@@ -113,9 +113,7 @@ def _rest_state(rng: np.random.Generator) -> np.ndarray:
             return q
 
 
-def _path(
-    rng: np.random.Generator, ee: np.ndarray, count: int, length: float
-) -> np.ndarray:
+def _path(rng: np.random.Generator, ee: np.ndarray, count: int, length: float) -> np.ndarray:
     """Waypoints (count, 3) from the end effector ee (3,), length m along the polyline."""
     direction = rng.uniform(-np.pi, np.pi)
     if count == 1:

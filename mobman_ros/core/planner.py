@@ -256,9 +256,7 @@ def _goal_hint(problem: PlanningProblem) -> str:
     return goal_shoulder_hint(problem.robot, end, problem.branch, problem.goal_shoulder)
 
 
-def slowdown_for_torques(
-    gravity: np.ndarray, tau: np.ndarray, limits: np.ndarray
-) -> float | None:
+def slowdown_for_torques(gravity: np.ndarray, tau: np.ndarray, limits: np.ndarray) -> float | None:
     """The least factor s >= 1 by which slowing a motion uniformly holds every torque bound.
 
     gravity, tau: (S, 5) torques of the motion with zero rates and as planned; limits: (5,).
@@ -332,8 +330,9 @@ def _explain_torque(problem: PlanningProblem, plan: Plan, line: str) -> tuple[Fa
     where = ""
     if scenario.times is not None:
         stamps = np.asarray(scenario.times)
-        segment = int(np.clip(np.searchsorted(stamps, plan.t[k], side="right") - 1, 0,
-                              stamps.size - 2))
+        segment = int(
+            np.clip(np.searchsorted(stamps, plan.t[k], side="right") - 1, 0, stamps.size - 2)
+        )
         speed = float(np.linalg.norm(scenario.path.sample(plan.t[k : k + 1])[1][0]))
         where = (
             f" (in the path's segment from waypoint {segment} to {segment + 1}, stamps "

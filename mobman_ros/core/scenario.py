@@ -250,9 +250,7 @@ class Scenario:
                 "a joined path needs the end effector's start and at least 2 path waypoints"
             )
         if times is not None and abs(times[1] - join) > 1e-9 * max(1.0, join):
-            raise ScenarioError(
-                f"path.times[1] must be the join's end, {join} s, got {times[1]} s"
-            )
+            raise ScenarioError(f"path.times[1] must be the join's end, {join} s, got {times[1]} s")
         if join >= self.duration:
             raise ScenarioError(
                 f"path.join_duration {join} s leaves no time of the duration {self.duration} s"

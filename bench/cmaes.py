@@ -41,7 +41,7 @@ import time
 
 import numpy as np
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import (
     CandidateArchive,
     Evaluation,
@@ -101,15 +101,15 @@ def run_cmaes(
         ("scout", scout, 1),
     ):
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
-            raise ScenarioError(f"CMA-ES {name} must be an integer >= {least}, got {value!r}")
+            raise SettingsError(f"CMA-ES {name} must be an integer >= {least}, got {value!r}")
     if population is not None and (
         isinstance(population, bool) or not isinstance(population, int) or population < 2
     ):
-        raise ScenarioError(f"CMA-ES population must be an integer >= 2, got {population!r}")
+        raise SettingsError(f"CMA-ES population must be an integer >= 2, got {population!r}")
     if not (isinstance(sigma, (int, float)) and 0.0 < sigma <= 1.0):
-        raise ScenarioError(f"CMA-ES sigma must be in (0, 1] (box units), got {sigma!r}")
+        raise SettingsError(f"CMA-ES sigma must be in (0, 1] (box units), got {sigma!r}")
     if not 0.0 <= penalty_fraction < 1.0:
-        raise ScenarioError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
+        raise SettingsError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
     lower, upper = checked_bounds(objective)
     span = upper - lower
     rng = np.random.default_rng(seed)

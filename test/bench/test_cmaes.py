@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bench.cmaes import reflect, run_cmaes
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import Evaluation
 from mobman_ros.core.optimizers.genetic import GeneticSettings, run_genetic
 from mobman_ros.core.problem import PlanningProblem
@@ -107,7 +107,7 @@ def test_cancel_and_nothing_valid():
 
 def test_refuses_bad_settings():
     for kwargs in ({"evaluations": 0}, {"population": 1}, {"sigma": 0.0}, {"scout": 0}):
-        with pytest.raises(ScenarioError):
+        with pytest.raises(SettingsError):
             run_cmaes(Quadratic(), **kwargs)
 
 

@@ -42,7 +42,7 @@ import time
 
 import numpy as np
 
-from mobman_ros.core.errors import ScenarioError
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import (
     CandidateArchive,
     Evaluation,
@@ -198,7 +198,7 @@ def run_seeded_cmaes(
     ``on_generation``; ``keep``: size of the candidate archive."""
     settings = GeneticSettings() if settings is None else settings
     if not isinstance(settings, GeneticSettings):
-        raise ScenarioError(f"settings must be GeneticSettings, got {type(settings).__name__}")
+        raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
     lower, upper = checked_bounds(objective)
     span = np.where(upper > lower, upper - lower, 1.0)
     seeds = [] if initial is None else [np.asarray(s, dtype=float) for s in initial]

@@ -42,16 +42,7 @@ class RobotStateCache:
     def problem(self, frame_id: str) -> str | None:
         """Why the latest messages cannot start a plan (wrong frame, wrong joint names,
         non-finite values), or None when they can (or are not both heard yet)."""
-        if not self.heard:
-            return None
-        odom, joints = self._odom[0], self._joints[0]
-        if odom.header.frame_id != frame_id:
-            return f"odom is in frame '{odom.header.frame_id}'; expected '{frame_id}'"
-        try:
-            cv.robot_state(odom, joints)
-        except PlanningInputError as exc:
-            return str(exc)
-        return None
+        return self._converted(frame_id)[1]
 
     def fresh(
         self, now_ns: int, timeout_s: float, frame_id: str
@@ -60,9 +51,19 @@ class RobotStateCache:
         ``now_ns`` and are usable; else None."""
         if not self.heard:
             return None
-        (odom, odom_ns), (joints, joints_ns) = self._odom, self._joints
-        if min(odom_ns, joints_ns) < now_ns - timeout_s * NS:
+        if min(self._odom[1], self._joints[1]) < now_ns - timeout_s * NS:
             return None
-        if self.problem(frame_id) is not None:
-            return None
-        return cv.robot_state(odom, joints)
+        return self._converted(frame_id)[0]
+
+    def _converted(self, frame_id: str) -> tuple[tuple[np.ndarray, np.ndarray] | None, str | None]:
+        """The latest messages as ``(q, wheel angles)`` and None, or None and the reason they
+        cannot be used; ``(None, None)`` before both are heard."""
+        if not self.heard:
+            return None, None
+        odom, joints = self._odom[0], self._joints[0]
+        if odom.header.frame_id != frame_id:
+            return None, f"odom is in frame '{odom.header.frame_id}'; expected '{frame_id}'"
+        try:
+            return cv.robot_state(odom, joints), None
+        except PlanningInputError as exc:
+            return None, str(exc)

@@ -12,6 +12,7 @@ and uses its state: ``_settings``, ``_safety_values``, ``_lock``, ``_obstacles``
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -57,7 +58,10 @@ class PlannerSafety:
                 rest = PathRequest(*monitor.rest_of_path(self._timeline, handover), handover)
             # the fallback stop goes to the robot now: if no detour replaces it in time, the
             # robot stops by itself, whatever the planner's threads are doing by then
-            self._publish_stop(verdict.stop, "detour fallback", self._stop_later, cancel=False)
+            fallback = self._publish_stop(
+                verdict.stop, "detour fallback", self._stop_later, cancel=False
+            )
+            verdict = replace(verdict, stop=fallback)  # the one on the robot, if made again
             with self._worker.lock:  # pending before the detour can be published
                 request = self._submit("obstacles", rest)
                 with self._lock:

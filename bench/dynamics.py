@@ -23,7 +23,7 @@ import numpy as np
 
 from mobman_ros.core import kernels
 from mobman_ros.core.dynamics import generalized_forces
-from mobman_ros.core.problem import PlanningProblem, _kernel_constants
+from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import RobotParams
 
 
@@ -107,7 +107,7 @@ def compare(robot: RobotParams, problem: PlanningProblem, batch: int = 20_000) -
     qt, qdt, qddt = (np.asfortranarray(a.T) for a in (q, qd, qdd))
     tau = np.zeros((6, batch), order="F")
     loop = min(batch, 2000)
-    constants = _kernel_constants(problem)
+    chain = kernels.chain_of(robot)
     rates = {
         "ours_numpy_batch": _rate(lambda: generalized_forces(robot, q, qd, qdd), batch, 5),
         "pinocchio_batch_cpp": _rate(
@@ -119,7 +119,7 @@ def compare(robot: RobotParams, problem: PlanningProblem, batch: int = 20_000) -
     }
     if kernels.AVAILABLE:
         rates["ours_kernel_batch"] = _rate(
-            lambda: kernels.generalized_forces(constants, q, qd, qdd), batch, 5
+            lambda: kernels.generalized_forces(chain, q, qd, qdd), batch, 5
         )
     np.testing.assert_allclose(tau.T, theirs, rtol=1e-12, atol=1e-9)  # both Pinocchio calls agree
     return {

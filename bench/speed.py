@@ -3,8 +3,8 @@
 Row 1 times :func:`~mobman_ros.core.planner.plan_scenario` on the paper scenarios (GA of
 population 50 over 40 generations, N = 20 via-points), one seed per run, problem set-up
 included, and splits each run into set-up, GA evaluations, the GA's own operators and the
-final sampling and checks. The same runs on the numpy reference path
-(``kernels.ENABLED = False``) give the speed-up the compiled kernels earn.
+final sampling and checks. The same runs on the numpy reference backend
+(``PlanningProblem(..., backend="numpy")``) give the speed-up the compiled kernels earn.
 
 Row 2 drives the same GA through an objective that scores one individual per call, as a
 DEAP or PyGAD fitness function does, and compares its wall time with the vectorised call.
@@ -15,8 +15,7 @@ from __future__ import annotations
 import dataclasses
 import statistics
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -41,15 +40,9 @@ def paper_scenario(name: str, seed: int = 0, generations: int | None = None) -> 
     return scenario.with_changes(ga=ga)
 
 
-@contextmanager
-def compiled(enabled: bool) -> Iterator[None]:
-    """Evaluate through the kernels (True) or the numpy reference path (False)."""
-    before = kernels.ENABLED
-    kernels.ENABLED = enabled and kernels.AVAILABLE
-    try:
-        yield
-    finally:
-        kernels.ENABLED = before
+def backend_name(use_kernels: bool) -> str:
+    """The problems' backend: the compiled kernels (where numba is installed) or numpy."""
+    return "compiled" if use_kernels and kernels.AVAILABLE else "numpy"
 
 
 class _TimedEvaluate:
@@ -68,10 +61,10 @@ class _TimedEvaluate:
         return out
 
 
-def time_plan(scenario: Scenario) -> dict[str, float]:
-    """One plan: wall time (s) and its parts; feasible flag; GA evaluations."""
+def time_plan(scenario: Scenario, backend: str = "auto") -> dict[str, float]:
+    """One plan on ``backend``: wall time (s) and its parts; feasible flag; GA evaluations."""
     start = time.perf_counter()
-    problem = PlanningProblem(scenario)
+    problem = PlanningProblem(scenario, backend=backend)
     setup = time.perf_counter() - start
     timed = _TimedEvaluate(problem)
     problem.evaluate = timed  # instance attribute: the planner and the GA call it
@@ -105,24 +98,24 @@ def _summary(values: list[float]) -> dict[str, float]:
 def planning_time(names: tuple[str, ...], seeds: int, use_kernels: bool = True) -> dict:
     """Row 1 for each scenario: plan time median and range over ``seeds`` seeds (ms)."""
     out = {}
-    with compiled(use_kernels):
-        time_plan(paper_scenario(names[0], 0))  # warm: kernels loaded, caches filled
-        for name in names:
-            runs = [time_plan(paper_scenario(name, seed)) for seed in range(seeds)]
-            evaluate_s = sum(r["ga_evaluate_s"] for r in runs)
-            evaluations = sum(r["evaluations"] for r in runs)
-            out[name] = {
-                "plan_ms": {k: 1e3 * v for k, v in _summary([r["total_s"] for r in runs]).items()},
-                "parts_ms_median": {
-                    part: 1e3 * statistics.median(r[f"{part}_s"] for r in runs)
-                    for part in ("setup", "ga_evaluate", "ga_operators", "sample_and_check")
-                },
-                "evaluations_per_s": evaluations / evaluate_s,
-                "plan_evaluations_per_s": evaluations / sum(r["total_s"] for r in runs),
-                "feasible": sum(r["feasible"] for r in runs) / len(runs),
-                "seeds": seeds,
-                "kernels": kernels.ENABLED if use_kernels else False,
-            }
+    backend = backend_name(use_kernels)
+    time_plan(paper_scenario(names[0], 0), backend)  # warm: kernels loaded, caches filled
+    for name in names:
+        runs = [time_plan(paper_scenario(name, seed), backend) for seed in range(seeds)]
+        evaluate_s = sum(r["ga_evaluate_s"] for r in runs)
+        evaluations = sum(r["evaluations"] for r in runs)
+        out[name] = {
+            "plan_ms": {k: 1e3 * v for k, v in _summary([r["total_s"] for r in runs]).items()},
+            "parts_ms_median": {
+                part: 1e3 * statistics.median(r[f"{part}_s"] for r in runs)
+                for part in ("setup", "ga_evaluate", "ga_operators", "sample_and_check")
+            },
+            "evaluations_per_s": evaluations / evaluate_s,
+            "plan_evaluations_per_s": evaluations / sum(r["total_s"] for r in runs),
+            "feasible": sum(r["feasible"] for r in runs) / len(runs),
+            "seeds": seeds,
+            "kernels": backend == "compiled",
+        }
     return out
 
 
@@ -173,14 +166,13 @@ def one_at_a_time(name: str, seeds: int, generations: int | None = None) -> dict
     times: dict[str, list[float]] = {way: [] for way in ways}
     best: dict[str, list[float]] = {way: [] for way in ways}
     calls = 0
-    with compiled(True):  # kernels loaded before anything is timed
-        PlanningProblem(paper_scenario(name)).evaluate(np.zeros((1, 4)))
+    # kernels loaded before anything is timed
+    PlanningProblem(paper_scenario(name), backend_name(True)).evaluate(np.zeros((1, 4)))
     for seed in range(seeds):
         scenario = paper_scenario(name, seed, generations)
         for way, (use_kernels, wrap) in ways.items():
-            with compiled(use_kernels):
-                objective = wrap(PlanningProblem(scenario))
-                seconds, cost = _time_ga(objective, scenario)
+            objective = wrap(PlanningProblem(scenario, backend_name(use_kernels)))
+            seconds, cost = _time_ga(objective, scenario)
             times[way].append(seconds)
             best[way].append(cost)
             if isinstance(objective, OneAtATime):

@@ -44,7 +44,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from mobman_ros.core import kernels
-from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.inverse_kinematics import (
     elbow_from_height,
     reach_profile,
@@ -266,13 +265,13 @@ class GeneralMotion:
         """The encoded joints, the elbow and the reach of genes x (P, D) at the samples and
         the platform stepped between them: ``heading, shoulder, elbow, reach`` (profiles of
         (P, S)), ``elbow_ok`` (P, S), ``platform`` (P, S, 2), ``stepped, hits, depth`` (P, S)
-        (:func:`step_platforms` on the sub-step grid)."""
+        (:func:`mobman_ros.core.kernels.step_platforms` on the sub-step grid)."""
         robot, m = self.robot, self.substeps
         heading_f, shoulder_f = self.encoded(x, fine=True)
         z_f = tuple(a[:, 2] for a in self.ee_fine)
         elbow_f, elbow_ok_f = elbow_from_height(robot, shoulder_f, z_f, self.problem.branch)
         reach_f = reach_profile(robot, shoulder_f, elbow_f)
-        platform, stepped, hits, depth = step_platforms(
+        platform, stepped, hits, depth = self.problem.backend.step_platforms(
             self.problem.q0[:2],
             heading_f[0],
             self.ee_fine[0][:, :2],
@@ -300,7 +299,7 @@ class GeneralMotion:
         )
         q, qd, qdd, speed_ok = whole_body_state(platform, heading, shoulder, elbow, reach, self.ee)
         finite = np.all(np.isfinite(q) & np.isfinite(qd) & np.isfinite(qdd), axis=-1)
-        tau = torques(self.problem, q, qd, qdd)
+        tau = self.problem.backend.actuator_torques(self.problem, q, qd, qdd)
         finite &= np.all(np.isfinite(tau), axis=-1)
         lo, hi = self._arm_limits[:, 0], self._arm_limits[:, 1]
         arm = q[..., 3:]
@@ -338,37 +337,10 @@ class GeneralMotion:
 
     def figures(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
         """``cost, valid, violation, total_torque, manipulability_sum`` (P,) of genes x (P, D):
-        :meth:`rollout`'s figures, by the compiled kernel when enabled (same arithmetic;
-        test/core/test_kernels.py holds the two equal)."""
+        :meth:`rollout`'s figures, by the problem's backend (the compiled kernel does the
+        same arithmetic; test/core/test_kernels.py holds the two equal)."""
         x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
-        if not kernels.ENABLED:
-            m = self.rollout(x)
-            return m.cost, m.valid, m.violation, m.total_torque, m.manipulability_sum
-        from mobman_ros.core.problem import _kernel_constants
-
-        constants = self.__dict__.get("_constants")
-        if constants is None:
-            constants = _kernel_constants(self.problem)._replace(
-                bounds=np.ascontiguousarray(self._arm_limits)
-            )
-            self._constants = constants
-        cost, valid, violation, total, w_sum = kernels.general_population(
-            constants,
-            self.fine_times,
-            *(np.ascontiguousarray(a) for a in self.ee_fine),
-            np.array(self.start_heading, dtype=float),
-            np.array(self.start_shoulder, dtype=float),
-            self._basis_stack,
-            x,
-            self._half_diagonal,
-            BOUND_SCALE,
-            np.ascontiguousarray(self.via_ee_z[0]),
-            np.ascontiguousarray(self.via_basis[0]),
-            self.substeps,
-            self._sigma_fine,
-            self._sigma_via,
-        )
-        return cost, valid, violation, total, w_sum
+        return self.problem.backend.general_population(self, x)
 
     def explain(self, x: np.ndarray, limit: int = 3) -> list[str]:
         """What keeps genes x (D,) from being feasible, worst first, in a user's terms:
@@ -444,52 +416,3 @@ class GeneralMotion:
         _, shoulder = self.encoded(x, via=True)
         elbow, _ = elbow_from_height(self.robot, shoulder, self.via_ee_z, self.problem.branch)
         return manipulability_of(self.robot, shoulder[0], elbow[0]).sum(axis=-1)
-
-
-def torques(problem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """Actuator torques (..., 5) N m of states (..., 6): the compiled kernel when enabled."""
-    if not kernels.ENABLED:
-        return actuator_torques(problem.robot, q, qd, qdd)
-    from mobman_ros.core.problem import _kernel_constants
-
-    shape = q.shape[:-1]
-    flat = [np.ascontiguousarray(a.reshape(-1, 6)) for a in (q, qd, qdd)]
-    return kernels.actuator_torques(_kernel_constants(problem), *flat).reshape(shape + (5,))
-
-
-def step_platforms(
-    start: np.ndarray,
-    heading: np.ndarray,
-    ee_xy: np.ndarray,
-    reach: np.ndarray,
-    edges: kernels.Obstacles,
-    half_length: float,
-    half_width: float,
-    margin: float,
-    half_diagonal: float,
-    substeps: int = 1,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Platform positions of a population along the sample grid, and collisions.
-
-    start: (2,) m; heading, reach: (P, F) rad, m and ee_xy: (F, 2) m on the sub-step grid
-    (``substeps`` steps per sample interval, F = (S - 1) substeps + 1). Each step goes
-    along the mean heading of its two points to the root of ``|P + d u - E| = rho`` nearest
-    to P (as :func:`~mobman_ros.core.inverse_kinematics.track_platform`). Sample k's
-    footprint is tested grown by ``margin`` plus half the largest distance any footprint
-    point moves to a neighbouring sample (the sum of ``|dP| + half_diagonal |d theta|``
-    over the sub-steps), so the footprint swept between samples is covered. Returns
-    positions (P, S, 2), stepped (P, S), hits (P, S) and their depth (P, S) m
-    (``kernels._overlap_depth``) at the samples.
-    """
-    return kernels.step_platforms(
-        np.ascontiguousarray(start, dtype=float),
-        np.ascontiguousarray(heading, dtype=float),
-        np.ascontiguousarray(ee_xy, dtype=float),
-        np.ascontiguousarray(reach, dtype=float),
-        edges,
-        half_length,
-        half_width,
-        margin,
-        half_diagonal,
-        substeps,
-    )

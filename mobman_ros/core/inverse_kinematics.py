@@ -160,19 +160,34 @@ def track_platform(
     )
     for k in range(1, count):
         mid = 0.5 * (headings[k - 1] + headings[k])
-        ux, uy = math.cos(mid), math.sin(mid)
-        ox, oy = px - ex[k], py - ey[k]
-        b = ux * ox + uy * oy
-        c = ox * ox + oy * oy - rho[k] * rho[k]
-        disc = b * b - c
-        if disc < 0.0:
-            stepped[k] = False
-            disc = 0.0
-        big = -(b + math.copysign(math.sqrt(disc), b if b != 0.0 else 1.0))
-        step = c / big if big != 0.0 else 0.0
-        px, py = px + step * ux, py + step * uy
+        px, py, _, stepped[k] = step_along(px, py, mid, ex[k], ey[k], rho[k])
         positions[k] = px, py
     return positions, stepped
+
+
+def step_along(
+    px: float, py: float, heading: float, ex: float, ey: float, reach: float
+) -> tuple[float, float, float, bool]:
+    """One platform step along ``heading`` (rad) from P = (px, py) to ``|P - E| = reach``.
+
+    E = (ex, ey) the end-effector's ground projection (m). The root of ``|P + d u - E| =
+    rho`` nearest to P, in the stable form; where there is no real root, the step to the
+    nearest approach. Returns the new x, y (m), the step d (m) and whether the root was
+    real. Scalar Python the compiled platform pass (:mod:`mobman_ros.core.kernels.platform`)
+    compiles as it is.
+    """
+    ux, uy = math.cos(heading), math.sin(heading)
+    ox, oy = px - ex, py - ey
+    b = ux * ox + uy * oy
+    c = ox * ox + oy * oy - reach * reach
+    disc = b * b - c
+    real = True
+    if disc < 0.0:
+        real = False
+        disc = 0.0
+    big = -(b + math.copysign(math.sqrt(disc), b if b != 0.0 else 1.0))
+    step = c / big if big != 0.0 else 0.0
+    return px + step * ux, py + step * uy, step, real
 
 
 def platform_speed(
@@ -272,6 +287,6 @@ def whole_body_state(
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles wrapped to (-pi, pi] [rad] (the one numpy copy; kernels.py has the compiled
-    scalar one)."""
+    """Angles wrapped to (-pi, pi] [rad] (the one numpy copy; kernels/common.py has the
+    compiled scalar one)."""
     return np.pi - np.mod(np.pi - np.asarray(angle, float), 2 * np.pi)

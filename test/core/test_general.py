@@ -74,16 +74,17 @@ def test_the_general_plan_holds_its_torque_bounds_at_every_sample(planned):
     assert np.all(np.abs(result.plan.tau) <= np.asarray(problem.robot.torque_limits))
 
 
-@pytest.mark.skipif(not kernels.ENABLED, reason="numba kernels not available")
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
 def test_the_kernel_equals_the_numpy_rollout(planned):
     problem, result = planned
-    general = problem.general
+    general = PlanningProblem(problem.scenario, backend="numpy").general
+    compiled = PlanningProblem(problem.scenario, backend="compiled").general
     rng = np.random.default_rng(3)
     x = rng.uniform(general.lower, general.upper, size=(64, general.lower.size))
     x[0] = 0.5 * (general.lower + general.upper)
     x[1:6] = [c.x for c in result.optimizer.candidates[:5]]
     reference = general.rollout(x)
-    cost, valid, violation, total, w_sum = general.figures(x)
+    cost, valid, violation, total, w_sum = compiled.figures(x)
     assert valid.any() and not valid.all()  # both kinds are compared
     np.testing.assert_array_equal(valid, reference.valid)
     np.testing.assert_allclose(cost[valid], reference.cost[valid], rtol=1e-10)
@@ -191,12 +192,12 @@ def test_a_hits_depth_is_the_footprints_overlap_with_the_obstacle():
     a, b = 0.7, 0.5  # half extents of the footprint, m
     for centre_x, depth in ((-0.8, 0.0), (-0.6, 0.1), (-0.4, 0.3), (0.2, 0.9)):
         # heading 0: the footprint spans [x - a, x + a] over the square's left edge
-        found = kernels._overlap_depth(centre_x, 0.5, 0.0, a, b, obstacles.edges)
-        hit = kernels._footprint_hits(centre_x, 0.5, 0.0, a, b, obstacles.edges, 1.0)
+        found = kernels.overlap_depth(centre_x, 0.5, 0.0, a, b, obstacles.edges)
+        hit = kernels.footprint_hits(centre_x, 0.5, 0.0, a, b, obstacles.edges, 1.0)
         assert found == pytest.approx(depth, abs=1e-12)
         assert hit == (depth > 0)
     # turned by 90 degrees the footprint's half width spans x: 0.5 from the centre
-    assert kernels._overlap_depth(-0.3, 0.5, np.pi / 2, a, b, obstacles.edges) == (
+    assert kernels.overlap_depth(-0.3, 0.5, np.pi / 2, a, b, obstacles.edges) == (
         pytest.approx(0.2, abs=1e-12)
     )
 

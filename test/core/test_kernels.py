@@ -1,7 +1,8 @@
 """The compiled kernels against the numpy reference they replace.
 
 Every kernel mirrors a numpy function of the core operation for operation, so the two
-must agree to rounding: the same flags (valid, torque_ok, number of eq-41 regenerations),
+backends (``PlanningProblem(..., backend="numpy")`` and ``backend="compiled"``) must agree
+to rounding: the same flags (valid, torque_ok, number of eq-41 regenerations),
 costs to 1e-9 relative. The populations below are drawn inside the search box and also
 three times wider, so that many via-points need eq 41 and many individuals fail, and the
 obstacle scenario makes footprints collide.
@@ -9,6 +10,7 @@ obstacle scenario makes footprints collide.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -17,16 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mobman_ros.core import geometry, inverse_kinematics, kernels
-from mobman_ros.core.dynamics import actuator_torques, generalized_forces
+from mobman_ros.core import backends, kernels
+from mobman_ros.core.dynamics import _chain, actuator_torques, generalized_forces
+from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.geometry import ObstacleSet
-from mobman_ros.core.problem import (
-    PlanningProblem,
-    _draw_multiples,
-    _individual_keys,
-    _kernel_constants,
-)
+from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import load_scenario
+from mobman_ros.core.via_pass import draw_multiples, individual_keys
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "config" / "scenarios"
 PAPER = ("paper_torque", "paper_manipulability", "paper_mixed", "paper_obstacle")
@@ -34,8 +33,15 @@ RTOL = 1e-9
 
 
 @pytest.fixture(scope="module", params=PAPER)
-def problem(request):
-    return PlanningProblem(load_scenario(SCENARIOS / f"{request.param}.yaml"))
+def problems(request):
+    """The same paper scenario on the numpy and on the compiled backend."""
+    scenario = load_scenario(SCENARIOS / f"{request.param}.yaml")
+    return tuple(PlanningProblem(scenario, backend=name) for name in ("numpy", "compiled"))
+
+
+@pytest.fixture(scope="module")
+def problem(problems):
+    return problems[1]
 
 
 def _population(problem: PlanningProblem, seed: int) -> np.ndarray:
@@ -47,12 +53,14 @@ def _population(problem: PlanningProblem, seed: int) -> np.ndarray:
     return np.vstack((inside, wide))
 
 
-def _both(problem: PlanningProblem, function, *args, monkeypatch):
-    """(numpy result, kernel result) of ``function(*args)``."""
-    monkeypatch.setattr(kernels, "ENABLED", False)
-    reference = function(*args)
-    monkeypatch.setattr(kernels, "ENABLED", True)
-    return reference, function(*args)
+def _both(problems: tuple[PlanningProblem, PlanningProblem], method: str, *args):
+    """(numpy result, kernel result) of ``problem.method(*args)`` on the two backends."""
+    assert [p.backend.name for p in problems] == ["numpy", "compiled"]
+    return tuple(getattr(p, method)(*args) for p in problems)
+
+
+def _pair(scenario) -> tuple[PlanningProblem, PlanningProblem]:
+    return tuple(PlanningProblem(scenario, backend=name) for name in ("numpy", "compiled"))
 
 
 def _assert_close(reference: np.ndarray, compiled: np.ndarray) -> None:
@@ -64,17 +72,10 @@ def _assert_close(reference: np.ndarray, compiled: np.ndarray) -> None:
     np.testing.assert_allclose(compiled[finite], reference[finite], rtol=RTOL, atol=0.0)
 
 
-def test_kernel_thresholds_are_the_cores():
-    assert kernels.TOLERANCE == geometry.TOLERANCE
-    assert kernels.MIN_FOREARM_COSINE == inverse_kinematics.MIN_FOREARM_COSINE
-    assert kernels.MIN_ALONG_HEADING_COSINE == inverse_kinematics.MIN_ALONG_HEADING_COSINE
-    assert kernels.MIN_REACH == inverse_kinematics.MIN_REACH
-
-
 @pytest.mark.parametrize("seed", [0, 1])
-def test_evaluate_matches_the_numpy_path(problem, seed, monkeypatch):
-    x = _population(problem, seed)
-    reference, compiled = _both(problem, problem.evaluate, x, monkeypatch=monkeypatch)
+def test_evaluate_matches_the_numpy_path(problems, seed):
+    x = _population(problems[0], seed)
+    reference, compiled = _both(problems, "evaluate", x)
     # the populations exercise what the kernel must reproduce
     assert reference.valid.any() and not reference.valid.all()
     assert np.count_nonzero(reference.repaired) > 20
@@ -86,9 +87,9 @@ def test_evaluate_matches_the_numpy_path(problem, seed, monkeypatch):
         _assert_close(getattr(reference, name), getattr(compiled, name))
 
 
-def test_via_rollout_matches_the_numpy_path(problem, monkeypatch):
-    x = _population(problem, 2)
-    reference, compiled = _both(problem, problem._via_rollout, x, monkeypatch=monkeypatch)
+def test_via_rollout_matches_the_numpy_path(problems):
+    x = _population(problems[0], 2)
+    reference, compiled = (p.backend.via_rollout(p, x) for p in problems)
     for ref, out in zip(reference, compiled, strict=True):
         assert ref.shape == out.shape and ref.dtype == out.dtype
     np.testing.assert_allclose(compiled[0], reference[0], rtol=RTOL, atol=1e-12)
@@ -98,15 +99,14 @@ def test_via_rollout_matches_the_numpy_path(problem, monkeypatch):
     np.testing.assert_array_equal(compiled[4], reference[4])
 
 
-def test_sample_matches_the_numpy_path(problem, monkeypatch):
-    x = _population(problem, 3)
-    monkeypatch.setattr(kernels, "ENABLED", False)
-    evaluation = problem.evaluate(x)
+def test_sample_matches_the_numpy_path(problems):
+    x = _population(problems[0], 3)
+    evaluation = problems[0].evaluate(x)
     repaired = x[np.flatnonzero(evaluation.valid & (evaluation.repaired > 0))[0]]
     plain = x[np.flatnonzero(evaluation.valid & (evaluation.repaired == 0))[0]]
-    times = np.linspace(0.0, problem.scenario.duration, 37)
+    times = np.linspace(0.0, problems[0].scenario.duration, 37)
     for vector in (repaired, plain):
-        reference, compiled = _both(problem, problem.sample, vector, times, monkeypatch=monkeypatch)
+        reference, compiled = _both(problems, "sample", vector, times)
         for name in ("q", "qd", "qdd", "tau"):
             np.testing.assert_allclose(
                 getattr(compiled, name), getattr(reference, name), rtol=RTOL, atol=1e-9
@@ -114,16 +114,16 @@ def test_sample_matches_the_numpy_path(problem, monkeypatch):
         np.testing.assert_array_equal(compiled.valid, reference.valid)
 
 
-def test_obstacle_scenario_collisions_change_the_outcome(monkeypatch):
+def test_obstacle_scenario_collisions_change_the_outcome():
     """The obstacle scenario's population collides: removing the obstacle changes its flags,
     and the kernel reproduces both versions."""
     scenario = load_scenario(SCENARIOS / "paper_obstacle.yaml")
-    with_obstacle = PlanningProblem(scenario)
-    without = PlanningProblem(scenario.with_changes(obstacles=()))
-    x = _population(with_obstacle, 4)
+    with_obstacle = _pair(scenario)
+    without = _pair(scenario.with_changes(obstacles=()))
+    x = _population(with_obstacle[0], 4)
     outcomes = []
-    for problem in (with_obstacle, without):
-        reference, compiled = _both(problem, problem.evaluate, x, monkeypatch=monkeypatch)
+    for pair in (with_obstacle, without):
+        reference, compiled = _both(pair, "evaluate", x)
         np.testing.assert_array_equal(compiled.valid, reference.valid)
         np.testing.assert_array_equal(compiled.repaired, reference.repaired)
         _assert_close(reference.cost, compiled.cost)
@@ -134,15 +134,13 @@ def test_obstacle_scenario_collisions_change_the_outcome(monkeypatch):
     assert np.count_nonzero(changed) > 20
 
 
-def test_an_individual_that_only_eq41_can_save_is_saved_the_same_way(monkeypatch):
+def test_an_individual_that_only_eq41_can_save_is_saved_the_same_way():
     """A vector whose quintic breaks a bound: eq 41 regenerates it identically in both paths."""
-    problem = PlanningProblem(load_scenario(SCENARIOS / "paper_mixed.yaml"))
+    numpy_problem, problem = _pair(load_scenario(SCENARIOS / "paper_mixed.yaml"))
     x = _population(problem, 5)
-    monkeypatch.setattr(kernels, "ENABLED", False)
-    reference = problem.evaluate(x)
+    reference = numpy_problem.evaluate(x)
     saved = np.flatnonzero(reference.valid & (reference.repaired >= 2))
     assert saved.size > 0
-    monkeypatch.setattr(kernels, "ENABLED", True)
     one = problem.evaluate(x[saved[:1]])
     assert one.valid[0] and one.repaired[0] == reference.repaired[saved[0]]
     assert one.cost[0] == pytest.approx(reference.cost[saved[0]], rel=RTOL)
@@ -151,12 +149,12 @@ def test_an_individual_that_only_eq41_can_save_is_saved_the_same_way(monkeypatch
 def test_draws_and_keys_are_the_numpy_hashes():
     rng = np.random.default_rng(6)
     x = rng.normal(size=(40, 4))
-    keys = _individual_keys(x, seed=7)
+    keys = individual_keys(x, seed=7)
     for i in range(x.shape[0]):
         assert kernels.individual_key(np.ascontiguousarray(x[i]), 7) == keys[i]
     for j, multiple in ((1, 3), (7, 1), (19, 5)):
         attempts = np.arange(12)
-        reference = _draw_multiples(np.repeat(keys[:5], 12), j, np.tile(attempts, 5), multiple)
+        reference = draw_multiples(np.repeat(keys[:5], 12), j, np.tile(attempts, 5), multiple)
         compiled = [kernels.draw_multiples(key, j, int(a), multiple) for key in keys[:5]
                     for a in attempts]  # fmt: skip
         np.testing.assert_array_equal(np.array(compiled), reference)
@@ -171,7 +169,7 @@ def test_wrap_is_numpys():
         )
     )
     expected = np.pi - np.mod(np.pi - angles, 2 * np.pi)
-    compiled = np.array([kernels._wrap(a) for a in angles])
+    compiled = np.array([kernels.wrap(a) for a in angles])
     np.testing.assert_array_equal(compiled, expected)
     assert np.all((compiled > -math.pi) & (compiled <= math.pi))
 
@@ -182,9 +180,10 @@ def test_dynamics_match_the_numpy_newton_euler(problem):
     qd = rng.normal(size=(500, 6))
     qdd = rng.normal(scale=3.0, size=(500, 6))
     expected = actuator_torques(problem.robot, q, qd, qdd)
-    compiled = kernels.actuator_torques(_kernel_constants(problem), q, qd, qdd)
+    chain = backends.COMPILED.constants(problem).chain
+    compiled = kernels.actuator_torques(chain, q, qd, qdd)
     np.testing.assert_allclose(compiled, expected, rtol=1e-12, atol=1e-10)
-    forces = kernels.generalized_forces(_kernel_constants(problem), q, qd, qdd)
+    forces = kernels.generalized_forces(chain, q, qd, qdd)
     np.testing.assert_allclose(
         forces, generalized_forces(problem.robot, q, qd, qdd), rtol=1e-12, atol=1e-10
     )
@@ -235,19 +234,26 @@ def test_warm_up_runs():
 
 
 def test_the_core_works_without_numba():
-    """With numba unimportable the kernels are plain Python and the problem uses numpy."""
+    """With numba unimportable the kernels are plain Python and problems use numpy."""
     script = (
         "import sys; sys.modules['numba'] = None\n"
         "import numpy as np\n"
         "from mobman_ros.core import kernels\n"
+        "from mobman_ros.core.errors import SettingsError\n"
         "from mobman_ros.core.problem import PlanningProblem\n"
         "from mobman_ros.core.scenario import load_scenario\n"
-        "assert not kernels.AVAILABLE and not kernels.ENABLED\n"
-        f"problem = PlanningProblem(load_scenario({str(SCENARIOS / 'paper_mixed.yaml')!r}))\n"
+        "assert not kernels.AVAILABLE\n"
+        f"scenario = load_scenario({str(SCENARIOS / 'paper_mixed.yaml')!r})\n"
+        "problem = PlanningProblem(scenario)\n"
+        "assert problem.backend.name == 'numpy'\n"
+        "try:\n"
+        "    PlanningProblem(scenario, backend='compiled')\n"
+        "    raise AssertionError('compiled without numba')\n"
+        "except SettingsError as exc:\n"
+        "    assert 'numba' in str(exc)\n"
         "x = np.zeros((3, 4))\n"
         "e = problem.evaluate(x)\n"
-        "from mobman_ros.core.problem import _kernel_constants\n"
-        "c = kernels.evaluate_population(_kernel_constants(problem), x)\n"
+        "c = kernels.evaluate_population(kernels.constants_for(problem), x)\n"
         "assert np.allclose(c[0], e.cost, rtol=1e-9) and (c[1] == e.valid).all()\n"
         "print('ok')\n"
     )
@@ -257,3 +263,66 @@ def test_the_core_works_without_numba():
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "ok"
+
+
+def test_the_problem_chooses_its_backend(monkeypatch):
+    scenario = load_scenario(SCENARIOS / "paper_mixed.yaml")
+    monkeypatch.delenv(backends.ENVIRONMENT_SWITCH, raising=False)
+    assert PlanningProblem(scenario).backend is backends.COMPILED
+    assert PlanningProblem(scenario, backend="numpy").backend is backends.NUMPY
+    assert PlanningProblem(scenario, backend=backends.NUMPY).backend is backends.NUMPY
+    monkeypatch.setenv(backends.ENVIRONMENT_SWITCH, "0")  # the environment's default
+    assert PlanningProblem(scenario).backend is backends.NUMPY
+    assert PlanningProblem(scenario, backend="compiled").backend is backends.COMPILED
+    with pytest.raises(SettingsError, match="auto, numpy, compiled"):
+        PlanningProblem(scenario, backend="fast")
+
+
+def test_the_general_method_runs_on_the_problems_backend():
+    """A general problem evaluates and samples through its own backend: the compiled one
+    gives the numpy figures, and the numpy one never calls the compiled kernel."""
+    scenario = load_scenario(SCENARIOS / "paper_mixed.yaml").with_changes(method="general")
+    numpy_problem, problem = _pair(scenario)
+    general = numpy_problem.general
+    x = np.random.default_rng(11).uniform(general.lower, general.upper, (16, general.lower.size))
+    reference, compiled = _both((numpy_problem, problem), "evaluate", x)
+    np.testing.assert_array_equal(compiled.valid, reference.valid)
+    _assert_close(reference.cost, compiled.cost)
+    assert "_kernel_constants" not in numpy_problem.__dict__
+    assert "_kernel_constants" not in general.__dict__
+    assert "_kernel_constants" in problem.general.__dict__
+
+
+def test_kernel_constants_are_the_dynamics_chain(problem):
+    """The kernels' inertial constants are dynamics._chain's, field by field, and the arm's
+    lengths and bounds the robot's: one description of the robot."""
+    constants = kernels.constants_for(problem)
+    chain = _chain(problem.robot)
+    assert kernels.Chain._fields == tuple(f.name for f in dataclasses.fields(chain))
+    assert constants.chain == tuple(getattr(chain, name) for name in kernels.Chain._fields)
+    r = problem.robot
+    assert (constants.l4, constants.l5, constants.l6) == (
+        r.column_length,
+        r.upper_arm_length,
+        r.forearm_length,
+    )
+    np.testing.assert_array_equal(constants.bounds, r.arm_joint_limits)
+    np.testing.assert_array_equal(constants.torque_limits, r.torque_limits)
+
+
+@pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
+def test_kernel_caches_are_stamped_with_every_source(tmp_path):
+    """A kernel's cache is fresh only while every file it compiles in is unchanged: the
+    stamp covers the package and the modules it imports thresholds and formulas from."""
+    from mobman_ros.core.kernels import jit
+
+    names = {path.name for path in jit.SOURCES}
+    assert {"paper.py", "state.py", "inverse_kinematics.py", "geometry.py"} <= names
+    for kernel in (kernels.evaluate_population, kernels.general_population):
+        assert kernel._cache._impl.locator.get_source_stamp() == jit.sources_digest()
+    files = [tmp_path / "a.py", tmp_path / "b.py"]
+    for path in files:
+        path.write_text("X = 1\n")
+    before = jit.sources_digest(files)
+    files[1].write_text("X = 2\n")
+    assert jit.sources_digest(files) != before

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 import os
-from contextlib import contextmanager, nullcontext
 
 import numpy as np
 import pytest
@@ -29,7 +28,6 @@ from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mobman_ros.core import kernels
 from mobman_ros.core.dynamics import kinetic_energy, potential_energy
 from mobman_ros.core.errors import PlanningInputError, PolygonError
 from mobman_ros.core.geometry import ObstacleSet, footprint_corners, validate_polygon
@@ -230,15 +228,9 @@ def check_plan_independently(
     assert np.max(np.abs(power - rate)) <= 1e-3 * np.max(np.abs(power)) + 1e-6
 
 
-@contextmanager
-def numpy_path():
-    """The core's numpy reference path instead of the compiled kernels."""
-    saved = kernels.ENABLED
-    kernels.ENABLED = False
-    try:
-        yield
-    finally:
-        kernels.ENABLED = saved
+def on_numpy(problem: PlanningProblem) -> PlanningProblem:
+    """The same problem on the numpy reference backend."""
+    return PlanningProblem(problem.scenario, backend="numpy")
 
 
 # -- scenarios -----------------------------------------------------------------------------
@@ -509,8 +501,7 @@ def test_evaluate_is_total_and_the_kernels_agree_with_the_numpy_reference(scenar
         return  # unreachable start or start in collision: documented refusals
     x = genomes_for(problem, data.draw)
     fast = problem.evaluate(x)
-    with numpy_path():
-        reference = problem.evaluate(x)
+    reference = on_numpy(problem).evaluate(x)
     for figures in (fast, reference):
         assert figures.cost.shape == figures.valid.shape == (len(x),)
         assert np.all(np.isfinite(figures.cost[figures.valid]))
@@ -539,9 +530,8 @@ def test_hostile_genomes_are_infeasible_never_a_crash(scenario, x):
     except PlanningInputError:
         return
     x = x[:, : problem.lower.size]  # 4 genes for the paper's method, 8 for the general one
-    for path in (nullcontext(), numpy_path()):
-        with path:
-            figures = problem.evaluate(x)
+    for on_backend in (problem, on_numpy(problem)):
+        figures = on_backend.evaluate(x)
         assert figures.valid.shape == (3,)
         bad = ~np.all(np.isfinite(x), axis=1)
         assert not np.any(figures.valid & bad)  # a NaN or inf genome is never feasible

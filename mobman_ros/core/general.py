@@ -82,6 +82,14 @@ def gene_names(terms: int = SHAPE_TERMS) -> tuple[str, ...]:
     )
 
 
+def shape_terms_of(genes: int) -> int:
+    """The shape bumps per encoded joint of a general genome of ``genes`` genes."""
+    terms, odd = divmod(genes - 3, 2)
+    if odd or terms < 0:
+        raise ValueError(f"{genes} genes is not a general genome (3 + 2 K)")
+    return terms
+
+
 def goal_profile(duration: float, t: np.ndarray) -> Profile:
     """The quintic smoothstep ``10 s^3 - 15 s^4 + 6 s^5``, ``s = t / T``, and its rates:
     0 to 1 from rest to rest with zero acceleration at both ends (eqs 29-39's quintic)."""

@@ -17,12 +17,13 @@ import enum
 import re
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.feasibility import check_request, goal_shoulder_hint
+from mobman_ros.core.general import SHAPE_TERMS
 from mobman_ros.core.invariants import (
     RESOLUTION_AGAINST,
     RESOLUTION_FRACTION,
@@ -189,6 +190,60 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
 METHOD_OPTIMIZERS = {"paper": "genetic", "general": "genetic"}
 
 
+@dataclass(frozen=True)
+class Retry:
+    """A further search of the general method after one that found no feasible motion.
+
+    optimizer: a key of OPTIMIZERS, or None for the other of the GA and CMA-ES than the
+    first search's; shape_terms: bumps per encoded joint of its genome; budget: its
+    evaluations in multiples of ``scenario.ga``'s; seed_offset: added to ``ga.seed``.
+    """
+
+    optimizer: str | None
+    shape_terms: int
+    budget: int
+    seed_offset: int
+
+
+# The general method's retries, in order, while no search has found a feasible motion: the
+# other search from the same seeds, then a GA over a genome with twice the shape bumps and
+# twice the budget. Measured on the robustness benchmark (README, Benchmarks 6c): they plan
+# about 4 in 10 of the requests the first search leaves empty, on two generator seeds;
+# larger budgets and genomes (8,000 to 20,000 evaluations) planned none of the rest.
+RETRIES = (Retry(None, SHAPE_TERMS, 1, 0), Retry("genetic", 2 * SHAPE_TERMS, 2, 1))
+
+
+def _search(
+    problem: PlanningProblem, scenario: Scenario, optimizer: str, hooks: dict
+) -> OptimizerResult:
+    """One run of ``optimizer`` over the problem with the budget of ``scenario.ga``."""
+    run = OPTIMIZERS[optimizer]
+    if optimizer in ("genetic", "cmaes"):
+        if problem.general is not None:
+            hooks = {**hooks, "initial": problem.general.initial_guesses()}
+        return run(problem, scenario.ga, **hooks)
+    return run(problem, seed=scenario.ga.seed, **hooks)
+
+
+def _first_publishable(
+    problem: PlanningProblem,
+    result: OptimizerResult,
+    start_rates: tuple[np.ndarray, np.ndarray] | None,
+) -> tuple[Plan | None, int, tuple[Plan, list[str]] | None]:
+    """The first candidate (in :func:`checking_order`) whose plan may be published, how many
+    were rejected before it, and the first rejected plan with its problems (None: none)."""
+    first: tuple[Plan, list[str]] | None = None
+    rejected = 0
+    for candidate in checking_order(problem, result.candidates):
+        plan = build_plan(problem, candidate, result.history)
+        problems = publication_problems(problem, plan, start_rates)
+        if not problems:
+            return plan, rejected, first
+        first = first or (plan, problems)
+        rejected += 1
+    return None, rejected, first
+
+
 def plan_scenario(
     scenario: Scenario,
     *,
@@ -197,58 +252,85 @@ def plan_scenario(
     should_stop: Callable[[], bool] | None = None,
     problem: PlanningProblem | None = None,
     start_rates: tuple[np.ndarray, np.ndarray] | None = None,
+    retries: tuple[Retry, ...] = RETRIES,
 ) -> PlanResult:
     """Check up front, optimise, sample and check; raises the core's input errors
     (:mod:`mobman_ros.core.errors`) for unplannable input. optimizer: a key of OPTIMIZERS,
     default the method's own (METHOD_OPTIMIZERS); both GA and CMA-ES spend the budget of
     ``scenario.ga`` (population x generations). start_rates: ``(qd, qdd)`` (6,) each of the
-    running plan at a handover, which the plan must start with (checked)."""
+    running plan at a handover, which the plan must start with (checked). retries: the
+    general method's further searches when one finds no feasible motion (:data:`RETRIES`;
+    ``()`` for none); a stop (``should_stop``) during a retry ends the retries with the
+    first search's message and the kind CANCELLED."""
     started = time.perf_counter()
     problem = problem or PlanningProblem(scenario)
     check_request(problem)
     optimizer = optimizer or METHOD_OPTIMIZERS[scenario.method]
-    run = OPTIMIZERS[optimizer]
     hooks = {"on_generation": on_generation, "should_stop": should_stop, "keep": CANDIDATES_KEPT}
-    if optimizer in ("genetic", "cmaes"):
-        if problem.general is not None:
-            hooks["initial"] = problem.general.initial_guesses()
-        result = run(problem, scenario.ga, **hooks)
-    else:
-        result = run(problem, seed=scenario.ga.seed, **hooks)
+    result = _search(problem, scenario, optimizer, hooks)
     if result.cancelled:
         failure = Failure(FailureKind.CANCELLED)
         return PlanResult(None, "cancelled", result, time.perf_counter() - started, failure)
-    first: tuple[Plan, list[str]] | None = None
-    rejected = 0
-    for candidate in checking_order(problem, result.candidates):
-        plan = build_plan(problem, candidate, result.history)
-        problems = publication_problems(problem, plan, start_rates)
-        if not problems:
-            elapsed = time.perf_counter() - started
-            return PlanResult(plan, "ok", result, elapsed, rejected=rejected)
-        first = first or (plan, problems)
-        rejected += 1
-    if first is None:
-        message = (
-            f"no feasible motion found in {result.evaluations} evaluations: every individual "
-            "broke a joint bound, needed a sideways step or collided"
-        )
-        failure = Failure(FailureKind.NO_FEASIBLE_MOTION)
-        _, closest = problem.closest
-        if problem.general is not None and closest is not None:
-            # the general method's goals are genes: what its closest motion breaks instead
-            message = (
-                f"no feasible motion found in {result.evaluations} evaluations; the closest "
-                "one breaks: " + "; ".join(problem.general.explain(closest))
-            )
-        else:
-            hint = _goal_hint(problem)
-            if hint:
-                message += f"; {hint}"
-    else:
+    plan, rejected, first = _first_publishable(problem, result, start_rates)
+    if plan is not None:
+        return PlanResult(plan, "ok", result, time.perf_counter() - started, rejected=rejected)
+    if first is not None:
         failure, message = explain(problem, *first)
+    else:
+        failure = Failure(FailureKind.NO_FEASIBLE_MOTION)
+        message = _empty_search(problem, result.evaluations)
+    if problem.general is None or not retries:
+        elapsed = time.perf_counter() - started
+        return PlanResult(None, message, result, elapsed, failure, rejected=rejected)
+    searched, cut_short = [], False
+    for retry in retries:
+        if should_stop is not None and should_stop():
+            cut_short = True
+            break
+        name = retry.optimizer or ("cmaes" if optimizer == "genetic" else "genetic")
+        if retry.shape_terms != problem.general.terms:
+            problem.set_shape_terms(retry.shape_terms)
+        ga = scenario.ga
+        budget = replace(
+            scenario,
+            ga=replace(
+                ga, seed=ga.seed + retry.seed_offset, generations=ga.generations * retry.budget
+            ),
+        )
+        again = _search(problem, budget, name, hooks)
+        if again.cancelled:
+            cut_short = True
+            break
+        searched.append(f"{name} over {retry.shape_terms} shape terms, {again.evaluations}")
+        plan, again_rejected, _ = _first_publishable(problem, again, start_rates)
+        if plan is not None:
+            elapsed = time.perf_counter() - started
+            return PlanResult(plan, "ok", again, elapsed, rejected=again_rejected)
+    if searched:
+        message += "; searched again without one (" + "; ".join(searched) + " evaluations)"
+    if cut_short:  # a later deadline may let the retries run their course
+        message += "; a further search was cut short by the request's deadline or a stop"
+        failure = Failure(FailureKind.CANCELLED)
     elapsed = time.perf_counter() - started
     return PlanResult(None, message, result, elapsed, failure, rejected=rejected)
+
+
+def _empty_search(problem: PlanningProblem, evaluations: int) -> str:
+    """What a search that found no feasible motion says: the closest motion's breaches
+    (general method) or the goal shoulder's reach (paper method)."""
+    message = (
+        f"no feasible motion found in {evaluations} evaluations: every individual "
+        "broke a joint bound, needed a sideways step or collided"
+    )
+    _, closest = problem.closest
+    if problem.general is not None and closest is not None:
+        # the general method's goals are genes: what its closest motion breaks instead
+        return (
+            f"no feasible motion found in {evaluations} evaluations; the closest "
+            "one breaks: " + "; ".join(problem.general.explain(closest))
+        )
+    hint = _goal_hint(problem)
+    return f"{message}; {hint}" if hint else message
 
 
 def _goal_hint(problem: PlanningProblem) -> str:

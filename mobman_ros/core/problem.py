@@ -27,7 +27,7 @@ import numpy as np
 from mobman_ros.core.backends import Backend, backend_named
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import CollisionError, UnreachableError
-from mobman_ros.core.general import GeneralMotion, gene_names
+from mobman_ros.core.general import SHAPE_TERMS, GeneralMotion, gene_names, shape_terms_of
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.inverse_kinematics import (
     elbow_branch,
@@ -91,7 +91,9 @@ class PlanningProblem:
     start pose, CollisionError when the start footprint touches an obstacle.
     """
 
-    def __init__(self, scenario: Scenario, backend: str | Backend = "auto") -> None:
+    def __init__(
+        self, scenario: Scenario, backend: str | Backend = "auto", shape_terms: int = SHAPE_TERMS
+    ) -> None:
         self.backend = backend_named(backend)
         self.scenario = scenario
         self.robot = scenario.robot
@@ -126,8 +128,15 @@ class PlanningProblem:
         # the least-violating individual evaluated so far (general method): (violation, x)
         self.closest: tuple[float, np.ndarray | None] = (np.inf, None)
         if scenario.method == "general":
-            self.general = GeneralMotion(self, times)
-            self.lower, self.upper = self.general.lower, self.general.upper
+            self.set_shape_terms(shape_terms)
+
+    def set_shape_terms(self, terms: int) -> None:
+        """The general method's genome with ``terms`` shape bumps per encoded joint (its
+        bounds follow); what was found closest so far is forgotten (another genome)."""
+        times = sample_times(self.scenario.duration, self.scenario.output_dt)
+        self.general = GeneralMotion(self, times, terms)
+        self.lower, self.upper = self.general.lower, self.general.upper
+        self.closest = (np.inf, None)
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
@@ -236,8 +245,10 @@ class PlanningProblem:
     def _sample_general(self, x: np.ndarray, times: np.ndarray) -> WholeBodyMotion:
         """The general method's motion at ``times``: the evaluated one on the sample grid."""
         general = self.general
-        if times.shape != general.times.shape or np.any(times != general.times):
-            general = GeneralMotion(self, times, general.terms)
+        terms = shape_terms_of(x.shape[-1])  # a plan found by another genome than the last
+        same_grid = times.shape == general.times.shape and np.all(times == general.times)
+        if terms != general.terms or not same_grid:
+            general = GeneralMotion(self, times, terms)
         m = general.rollout(x)
         return WholeBodyMotion(
             times, m.q[0], m.qd[0], m.qdd[0], m.tau[0], general.ee[0], m.sample_ok[0]

@@ -17,7 +17,7 @@ import numpy as np
 
 from mobman_ros.core import kernels
 from mobman_ros.core.errors import PlanningInputError
-from mobman_ros.core.planner import PlanResult, plan_scenario
+from mobman_ros.core.planner import FailureKind, PlanResult, plan_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.parameters import PlannerSettings
 from mobman_ros.nodes.progress import ProgressProblem, progress_reporter, published_record
@@ -48,6 +48,7 @@ class PlannerPlanning:
             path = request.payload or self._last_path
         delays = handover_delays(settings.handover_delay, settings.handover_retries)
         attempts = len(delays)
+        last = ""  # what the last attempt's search said, when it said more than "cancelled"
         for attempt, delay in enumerate(delays):
             try:
                 start = self._choose_start(path, settings, obstacles, delay)
@@ -71,7 +72,11 @@ class PlannerPlanning:
                 self._stopped(request)
                 return
             late = deadline is not None and self._now_ns() > deadline
-            if result.plan is None and not late:
+            # a search the deadline cut short is tried again with a later handover; one that
+            # ran its course without a plan is the answer
+            cut = result.failure is not None and result.failure.kind is FailureKind.CANCELLED
+            last = "" if result.message == "cancelled" else f": {result.message}"
+            if result.plan is None and not (late and cut):
                 self._fail(request, result.message)
                 return
             if late:
@@ -86,7 +91,7 @@ class PlannerPlanning:
                 continue
             self._publish(request, start, result, settings)
             return
-        self._fail(request, f"no plan ready before the handover in {attempts} attempt(s)")
+        self._fail(request, f"no plan ready before the handover in {attempts} attempt(s){last}")
 
     def _warm_up(self) -> None:
         """Compile or load the core's kernels before the first request needs them."""

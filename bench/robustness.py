@@ -50,7 +50,7 @@ from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.handover import scenario_from_state, state_at
 from mobman_ros.core.kinematics import forward_kinematics, manipulability
-from mobman_ros.core.planner import plan_scenario, publication_problems
+from mobman_ros.core.planner import RETRIES, plan_scenario, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
 
@@ -61,7 +61,13 @@ MIN_DURATION = 2.0  # s, the shortest request: a path with its join takes at lea
 # next to the forearm-vertical singularity fixes eq 45's other branch for the whole plan
 # (README, "Elbow branch"); on an earlier draw of this generator all 8 such starts failed.
 MIN_FOREARM_OUTWARD = 0.3
-METHODS = ("general", "paper")
+# Rows of the table: the scenario's method and the retries the planner may run after a
+# search that found no publishable motion ("general, one search": the first search alone).
+METHODS = {
+    "general": ("general", RETRIES),
+    "general, one search": ("general", ()),
+    "paper": ("paper", ()),
+}
 
 
 @dataclass
@@ -250,15 +256,17 @@ def classify(request: Request, method: str) -> dict:
     row: dict = {"index": request.index, "kind": request.kind, "method": method}
     started, cpu = time.perf_counter(), time.process_time()
     try:
-        scenario = request.for_method(method)
+        kind, retries = METHODS[method]
+        scenario = request.for_method(kind)
         problem = PlanningProblem(scenario)
-        result = plan_scenario(scenario, problem=problem)
+        result = plan_scenario(scenario, problem=problem, retries=retries)
     except PlanningInputError as exc:
         row.update(outcome="refused", reason=str(exc), time_s=time.perf_counter() - started)
         return row
     row["time_s"] = time.perf_counter() - started  # problem set-up, search and checks
     row["cpu_s"] = time.process_time() - cpu  # the same on this process's CPU clock
     row["rejected"] = result.rejected
+    row["searches"] = result.searches
     if result.plan is None:
         row.update(outcome="failed", reason=result.message)
         return row
@@ -325,6 +333,8 @@ def _summary(rows: list[dict]) -> dict:
         "time_p95_ms": float(np.percentile(times, 95) * 1e3) if times.size else math.nan,
         "cpu_median_ms": float(np.median(cpu) * 1e3) if cpu.size else math.nan,
         "cpu_p95_ms": float(np.percentile(cpu, 95) * 1e3) if cpu.size else math.nan,
+        "cpu_max_ms": float(cpu.max() * 1e3) if cpu.size else math.nan,
+        "planned_by_a_retry": sum(r.get("searches", 1) > 1 for r in planned),
         "handover_torque_step_max": max(steps) if steps else math.nan,
         "handover_torque_step_median": float(np.median(steps)) if steps else math.nan,
         "handovers_planned": len(steps),
@@ -377,11 +387,11 @@ def render(block: dict) -> list[str]:
         "| method | planned | refused up front | failed | planned of feasible | failed: empty "
         "search / samples do not resolve the motion / other | at rest planned/failed | "
         "in motion planned/failed | median | p95 | "
-        "CPU median | CPU p95 | "
+        "CPU median | CPU p95 | CPU max | planned by a retry | "
         "best rejected by the publication check | largest torque step at a handover | "
         "published vs eq-21 cost over the samples |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
-        "| --- |",
+        "| --- | --- | --- |",
     ]
     for method, m in block["methods"].items():
         rest, motion = m["by_kind"]["rest"], m["by_kind"]["motion"]
@@ -394,7 +404,8 @@ def render(block: dict) -> list[str]:
             f"{rest['planned']}/{rest['failed']} | "
             f"{motion['planned']}/{motion['failed']} | {m['time_median_ms']:.0f} ms | "
             f"{m['time_p95_ms']:.0f} ms | {m['cpu_median_ms']:.0f} ms | "
-            f"{m['cpu_p95_ms']:.0f} ms | {m['best_rejected']} of {m['planned']} | "
+            f"{m['cpu_p95_ms']:.0f} ms | {m['cpu_max_ms']:.0f} ms | {m['planned_by_a_retry']} | "
+            f"{m['best_rejected']} of {m['planned']} | "
             f"{m['handover_torque_step_max']:.2f} N m | {100 * m['cost_mismatch_max']:.2g}% |"
         )
     lines.append("")

@@ -66,7 +66,9 @@ class PlanResult:
     plan: the checked plan, or None when no candidate passed (``message`` says why, in the
     request's terms, and ``failure`` is the typed reason); wall_time_s: optimizer plus
     sampling time; rejected: how many of the optimizer's candidates the publication check
-    rejected before the published one (0: its best was published).
+    rejected before the published one (0: its best was published); searches: how many
+    searches ran (more than 1: the general method's retries, :data:`RETRIES`), and
+    ``optimizer`` is the last one's result.
     """
 
     plan: Plan | None
@@ -75,6 +77,7 @@ class PlanResult:
     wall_time_s: float
     failure: Failure | None = None
     rejected: int = 0
+    searches: int = 1
 
     @property
     def feasible(self) -> bool:
@@ -305,14 +308,18 @@ def plan_scenario(
         plan, again_rejected, _ = _first_publishable(problem, again, start_rates)
         if plan is not None:
             elapsed = time.perf_counter() - started
-            return PlanResult(plan, "ok", again, elapsed, rejected=again_rejected)
+            return PlanResult(
+                plan, "ok", again, elapsed, rejected=again_rejected, searches=1 + len(searched)
+            )
     if searched:
         message += "; searched again without one (" + "; ".join(searched) + " evaluations)"
     if cut_short:  # a later deadline may let the retries run their course
         message += "; a further search was cut short by the request's deadline or a stop"
         failure = Failure(FailureKind.CANCELLED)
     elapsed = time.perf_counter() - started
-    return PlanResult(None, message, result, elapsed, failure, rejected=rejected)
+    return PlanResult(
+        None, message, result, elapsed, failure, rejected=rejected, searches=1 + len(searched)
+    )
 
 
 def _empty_search(problem: PlanningProblem, evaluations: int) -> str:

@@ -1,8 +1,9 @@
 """Requests of the robustness generator (bench/robustness.py, seed 9) kept as fixed examples.
 
 Request 111 (at rest, 4 waypoints, 2 obstacles) fails with an empty search by the general
-method's default, the paper's binary GA (README, Benchmarks, row 6), which does not refine
-the motions near its seeds; the optional CMA-ES from the seeds plans it. Request 291's
+method's first search, the paper's binary GA (README, Benchmarks, row 6), which does not
+refine the motions near its seeds; CMA-ES from the seeds plans it, and so does the planner's
+default, whose first retry is that search. Request 291's
 neutral seed runs the footprint onto an obstacle, which the failure message must say (it
 used to blame "the platform cannot follow along its heading").
 """
@@ -21,6 +22,14 @@ def test_a_request_the_ga_could_not_plan_is_planned_by_cmaes():
     assert request.index == 111 and request.kind == "rest" and request.obstacles == 2
     problem = PlanningProblem(request.scenario)
     result = plan_scenario(request.scenario, problem=problem, optimizer="cmaes")
+    assert result.feasible, result.message
+    assert publication_problems(problem, result.plan) == []
+
+
+def test_the_planners_retries_plan_a_request_its_first_search_may_leave_empty():
+    request = robustness.request(111)
+    problem = PlanningProblem(request.scenario)
+    result = plan_scenario(request.scenario, problem=problem)  # default retries
     assert result.feasible, result.message
     assert publication_problems(problem, result.plan) == []
 

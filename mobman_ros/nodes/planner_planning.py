@@ -17,7 +17,8 @@ import numpy as np
 
 from mobman_ros.core import kernels
 from mobman_ros.core.errors import PlanningInputError
-from mobman_ros.core.planner import FailureKind, PlanResult, plan_scenario
+from mobman_ros.core.failures import FailureKind
+from mobman_ros.core.planner import PlanResult, plan_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.parameters import PlannerSettings
 from mobman_ros.nodes.progress import ProgressProblem, progress_reporter, published_record

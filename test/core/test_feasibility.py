@@ -7,8 +7,9 @@ import pytest
 
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import BlockedError, GoalUnreachableError
+from mobman_ros.core.failures import FailureKind, slowdown_for_torques
 from mobman_ros.core.feasibility import goal_shoulder_hint, reachable_shoulders
-from mobman_ros.core.planner import FailureKind, plan_scenario, slowdown_for_torques
+from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.scenario import load_scenario

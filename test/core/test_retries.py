@@ -14,13 +14,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from mobman_ros.core.planner import (
-    RETRIES,
-    FailureKind,
-    Retry,
-    plan_scenario,
-    publication_problems,
-)
+from mobman_ros.core.failures import FailureKind
+from mobman_ros.core.planner import RETRIES, Retry, plan_scenario, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import load_scenario
 

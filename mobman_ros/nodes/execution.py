@@ -277,7 +277,7 @@ class PlanFollower:
         heading (rad), platform position (m; only with a base reference)."""
         arm, _, _ = plan.arm_at(elapsed)
         mismatch = float(np.max(np.abs(wrap_angle(arm - self.state.arm))))
-        base = plan.base_at(elapsed)
+        base = plan.platform_at(elapsed)
         if base is not None:
             pose = base[0]
             mismatch = max(

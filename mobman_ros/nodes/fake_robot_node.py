@@ -29,7 +29,7 @@ from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
-from mobman_ros.nodes.executable_plan import ExecutablePlan, PathReference
+from mobman_ros.nodes.executable_plan import ExecutablePlan
 from mobman_ros.nodes.execution import Event, PlanFollower
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
@@ -116,21 +116,7 @@ class FakeRobotNode(Node):
         self._part(msg, "base", lambda: cv.base_trajectory_arrays(msg))
 
     def _on_path(self, msg: Path) -> None:
-        def convert() -> PathReference:
-            stamp = cv.time_ns(msg.header.stamp)
-            t = np.array([(cv.time_ns(p.header.stamp) - stamp) * 1e-9 for p in msg.poses])
-            pose = np.array(
-                [
-                    [p.pose.position.x, p.pose.position.y, cv.quaternion_yaw(p.pose.orientation)]
-                    for p in msg.poses
-                ]
-            ).reshape(-1, 3)
-            if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(pose)):
-                raise PlanningInputError("planned_path needs increasing stamps and finite poses")
-            pose[:, 2] = np.unwrap(pose[:, 2])
-            return PathReference(t, pose)
-
-        self._part(msg, "path", convert)
+        self._part(msg, "path", lambda: cv.planned_path_arrays(msg))
 
     def _part(self, msg, kind: str, convert) -> None:
         stamp = cv.time_ns(msg.header.stamp)
@@ -150,7 +136,7 @@ class FakeRobotNode(Node):
         parts[kind] = value
         for plan in self._follower.plans():  # a reference arriving after its plan
             if plan.stamp_ns == stamp and kind == "base":
-                plan.attach_base(value)
+                plan.base = value
             if plan.stamp_ns == stamp and kind == "path" and plan.path is None:
                 plan.path = value
         if stamp not in self._started and "arm" in parts and "wheels" in parts:

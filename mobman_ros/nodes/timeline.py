@@ -9,20 +9,21 @@ the recorded plans stamped at or after its own stamp; they never start.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
-from mobman_ros.core.handover import state_at
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.schedule import supersede
-from mobman_ros.core.trajectories import interpolate_quintic
+from mobman_ros.core.trajectory_set import NS, TrajectorySet
 
-NS = 1_000_000_000
+__all__ = ["NS", "PlanTimeline", "PublishedPlan"]  # NS: the nodes' ns per s, from here
 
 
 @dataclass(frozen=True)
 class PublishedPlan:
-    """A published plan: stamp (ns) and its wheel motion (S, 2) as published."""
+    """A published plan: stamp (ns), the core's plan and its wheel motion (S, 2) as
+    published; :attr:`trajectory` is its sample arrays as the robot is given them."""
 
     stamp_ns: int
     plan: Plan
@@ -30,22 +31,24 @@ class PublishedPlan:
     wheel_rates: np.ndarray
     wheel_accelerations: np.ndarray
 
+    @cached_property
+    def trajectory(self) -> TrajectorySet:
+        return TrajectorySet.from_plan(
+            self.stamp_ns, self.plan, self.wheel_angles, self.wheel_rates, self.wheel_accelerations
+        )
+
     @property
     def end_ns(self) -> int:
-        return self.stamp_ns + int(round(self.plan.duration * NS))
+        return self.trajectory.end_ns
 
     def state(self, time_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``q, qd`` (6,) and wheel angles (2,) at ROS time ``time_ns`` (clamped to the plan)."""
-        elapsed = (time_ns - self.stamp_ns) / NS
-        q, qd, _ = state_at(self.plan, elapsed)
-        wheels, _, _ = interpolate_quintic(
-            self.plan.t,
-            self.wheel_angles,
-            self.wheel_rates,
-            self.wheel_accelerations,
-            np.array([elapsed]),
-        )
-        return q, qd, wheels[0]
+        reference = self.trajectory.reference_at_ns(time_ns)
+        return reference.q[0], reference.qd[0], reference.wheel_angles[0]
+
+    def acceleration(self, time_ns: int) -> np.ndarray:
+        """``qdd`` (6,) at ROS time ``time_ns`` (clamped to the plan)."""
+        return self.trajectory.reference_at_ns(time_ns).qdd[0]
 
 
 class PlanTimeline:
@@ -87,7 +90,7 @@ class PlanTimeline:
         record = self.active(time_ns)
         if record is None:
             raise LookupError("no plan has been published")
-        return state_at(record.plan, (time_ns - record.stamp_ns) / NS)[2]
+        return record.acceleration(time_ns)
 
     def schedule(self, time_ns: int) -> list[tuple[PublishedPlan, int, int]]:
         """What the robot executes from ``time_ns`` on: ``(plan, from_ns, to_ns)`` in order,

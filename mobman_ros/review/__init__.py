@@ -5,7 +5,8 @@ Reading the bag into records:
 - :mod:`.bag_reader`: a bag directory or a bare ``.mcap`` (also one cut short) decoded per
   topic; :mod:`.topics`: the topics recorded and what each one missing costs;
   :mod:`.stamps`: times and plan names;
-- :mod:`.plans`: each stamp's trajectories as a :class:`~.plans.RecordedPlan`;
+- :mod:`.plans`: each stamp's trajectories as a :class:`~.plans.RecordedPlan` (a
+  ``TrajectorySet`` of mobman_ros.core.trajectory_set: its reference at given times);
 - :mod:`.diagnostics`: the ``/diagnostics`` statuses and their values;
   :mod:`.planner_requests`: the planner's requests; :mod:`.robot_events`: the robot's
   execution events;
@@ -14,7 +15,6 @@ Reading the bag into records:
 
 Reconstructing and measuring:
 
-- :mod:`.reference`: a plan's reference at given times;
 - :mod:`.schedule`: which plan ran when (the stamp rule);
 - :mod:`.tracking`: tracking error and slip of each execution;
 - :mod:`.plan_metrics`: torque and manipulability of each plan from its samples;

@@ -15,7 +15,6 @@ import numpy as np
 from mobman_ros.core.kinematics import manipulability_of
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.review.plans import RecordedPlan
-from mobman_ros.review.reference import reference_at
 
 
 def planned_torques(plan: RecordedPlan) -> tuple[np.ndarray, np.ndarray] | None:
@@ -62,5 +61,5 @@ def via_point_manipulability(
     if plan.arm is None or via_points < 2:
         return None
     times = np.linspace(0.0, plan.arm.duration, via_points)
-    pos = reference_at(plan, times).arm
+    pos = plan.reference_at(times).arm
     return float(np.sum(manipulability_of(robot, pos[:, 1], pos[:, 2])))

@@ -13,37 +13,25 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
+from mobman_ros.core.trajectory_set import JointSamples, TrajectorySet
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.protocol.keys import KEY_DURATION
 from mobman_ros.review.bag_reader import BagContents, BagMessage
 from mobman_ros.review.diagnostics import number
 from mobman_ros.review.planner_requests import PlanRequest
 from mobman_ros.review.robot_events import RobotEvent
-from mobman_ros.review.stamps import NS, plan_stamp, stamp_ns
+from mobman_ros.review.stamps import plan_stamp, stamp_ns
 from mobman_ros.review.topics import TOPIC_ARM, TOPIC_BASE, TOPIC_PLANNED_PATH, TOPIC_WHEEL
 
 
 @dataclass
-class RecordedPlan:
-    """The trajectory messages of one stamp (ns), each part None when not recorded.
+class RecordedPlan(TrajectorySet):
+    """The trajectory messages of one stamp (ns) as a trajectory set, each part None when
+    not recorded. published_ns: when the first part was received."""
 
-    arm, wheels: joint trajectories (t (S,) s from the stamp; positions, velocities,
-    accelerations, effort (S, 3) / (S, 2)); base: the platform trajectory; path_t (P,) s and
-    path_pose (P, 3) ``[x, y, heading]`` from planned_path. published_ns: when the first part
-    was received.
-    """
-
-    stamp_ns: int
-    published_ns: int
-    arm: cv.JointTrajectoryArrays | None = None
-    wheels: cv.JointTrajectoryArrays | None = None
-    base: cv.BaseTrajectoryArrays | None = None
-    path_t: np.ndarray | None = None
-    path_pose: np.ndarray | None = None
+    published_ns: int = 0
     reported_duration: float | None = None  # s, the planner's duration_s (for stubs)
 
     @property
@@ -53,28 +41,14 @@ class RecordedPlan:
     @property
     def recorded(self) -> bool:
         """Whether any trajectory part was recorded (else a stub known from diagnostics)."""
-        return any(p is not None for p in (self.arm, self.wheels, self.base, self.path_t))
+        return any(p is not None for p in (self.arm, self.wheels, self.base, self.path))
 
     @property
     def duration(self) -> float:
-        """Longest part, s; for a stub the planner's duration_s, else 0."""
-        ends = [p.duration for p in (self.arm, self.wheels, self.base) if p is not None]
-        if self.path_t is not None:
-            ends.append(float(self.path_t[-1]))
-        return max(ends) if ends else (self.reported_duration or 0.0)
-
-    @property
-    def end_ns(self) -> int:
-        return self.stamp_ns + int(round(self.duration * NS))
-
-    def platform(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Planned platform samples: t (S,) s and ``[x, y, heading]`` (S, 3), from the base
-        trajectory, else the planned path; None without either."""
-        if self.base is not None:
-            return self.base.t, self.base.pose
-        if self.path_t is not None:
-            return self.path_t, self.path_pose
-        return None
+        """The set's duration, s; for a stub the planner's duration_s, else 0."""
+        if self.recorded:
+            return super().duration
+        return self.reported_duration or 0.0
 
 
 def recorded_plans(contents: BagContents, notes: list[str]) -> list[RecordedPlan]:
@@ -85,21 +59,22 @@ def recorded_plans(contents: BagContents, notes: list[str]) -> list[RecordedPlan
     def plan_of(message: BagMessage) -> RecordedPlan:
         stamp = stamp_ns(message.msg.header.stamp)
         if stamp not in plans:
-            plans[stamp] = RecordedPlan(stamp, message.log_time_ns)
+            plans[stamp] = RecordedPlan(stamp, published_ns=message.log_time_ns)
         plan = plans[stamp]
         plan.published_ns = min(plan.published_ns, message.log_time_ns)
         return plan
 
-    def arm(msg: Any) -> cv.JointTrajectoryArrays:
+    def arm(msg: Any) -> JointSamples:
         return cv.joint_trajectory_arrays(msg, ARM_JOINT_NAMES, "arm_trajectory")
 
-    def wheels(msg: Any) -> cv.JointTrajectoryArrays:
+    def wheels(msg: Any) -> JointSamples:
         return cv.joint_trajectory_arrays(msg, WHEEL_JOINT_NAMES, "wheel_trajectory")
 
     parts = (
         (TOPIC_ARM, "arm", arm),
         (TOPIC_WHEEL, "wheels", wheels),
         (TOPIC_BASE, "base", cv.base_trajectory_arrays),
+        (TOPIC_PLANNED_PATH, "path", cv.planned_path_arrays),
     )
     for topic, attribute, convert in parts:
         for message in contents.find(topic):
@@ -110,34 +85,7 @@ def recorded_plans(contents: BagContents, notes: list[str]) -> list[RecordedPlan
                 setattr(plan, attribute, convert(message.msg))
             except PlanningInputError as exc:
                 notes.append(f"{topic} of plan {plan.name} skipped: {exc}")
-    for message in contents.find(TOPIC_PLANNED_PATH):
-        plan = plan_of(message)
-        if plan.path_t is not None:
-            continue
-        try:
-            plan.path_t, plan.path_pose = planned_path_arrays(message.msg)
-        except PlanningInputError as exc:
-            notes.append(f"{TOPIC_PLANNED_PATH} of plan {plan.name} skipped: {exc}")
     return sorted(plans.values(), key=lambda p: (p.published_ns, p.stamp_ns))
-
-
-def planned_path_arrays(msg: Any) -> tuple[np.ndarray, np.ndarray]:
-    """t (P,) s from the header stamp and ``[x, y, heading]`` (P, 3) (heading unwrapped) of a
-    planned_path; PlanningInputError unless the stamps increase and the poses are finite."""
-    stamp = stamp_ns(msg.header.stamp)
-    t = np.array([(stamp_ns(p.header.stamp) - stamp) / NS for p in msg.poses])
-    pose = np.array(
-        [
-            [p.pose.position.x, p.pose.position.y, cv.quaternion_yaw(p.pose.orientation)]
-            for p in msg.poses
-        ]
-    ).reshape(-1, 3)
-    if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(pose)):
-        raise PlanningInputError(
-            "planned_path needs 2+ poses with increasing stamps and finite positions"
-        )
-    pose[:, 2] = np.unwrap(pose[:, 2])
-    return t, pose
 
 
 def with_stubs(
@@ -161,7 +109,7 @@ def with_stubs(
         stamp = plan_stamp(name or "")
         if stamp is None or name in known:
             continue
-        stub = stubs.setdefault(name, RecordedPlan(stamp, time_ns))
+        stub = stubs.setdefault(name, RecordedPlan(stamp, published_ns=time_ns))
         stub.published_ns = min(stub.published_ns, time_ns)
         stub.reported_duration = stub.reported_duration or duration
     return sorted(plans + list(stubs.values()), key=lambda p: (p.published_ns, p.stamp_ns))

@@ -22,7 +22,6 @@ from mobman_ros.figures.scene import (
 )
 from mobman_ros.review.assembly import Review
 from mobman_ros.review.figure_style import label_axes
-from mobman_ros.review.reference import reference_at
 from mobman_ros.review.schedule import plan_time_segments, segment_samples
 from mobman_ros.review.stamps import NS
 from mobman_ros.review.topics import TOPIC_ARM, TOPIC_BASE, TOPIC_ODOM, TOPIC_PLANNED_PATH
@@ -39,7 +38,7 @@ def draw_scene_figure(figure: Figure, r: Review, name: str, skipped: list[str]) 
         if platform is None or plan.arm is None:
             continue
         t = plan.arm.t[segment_samples(plan.arm.t, first, last)]
-        q = reference_at(plan, t).q
+        q = plan.reference_at(t).q
         zero = plan.stamp_ns + execution.shift_ns
         pieces.append((r.plan_seconds(zero, t), forward_kinematics(r.robot, q), q))
     executed = r.executed.odom_pose

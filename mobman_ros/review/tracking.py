@@ -2,11 +2,11 @@
 
 End-effector tracking error: the executed end-effector (``ee_pose``; else forward
 kinematics of ``odom`` + ``joint_states``) against forward kinematics of the plan's reference
-at the same time (:func:`mobman_ros.review.reference.reference_at`): exactly what the fake
-robot reports. Slip: the executed platform's sideways speed (``odom`` twist linear.y and the
-lateral component of consecutive odom poses), and the sideways speed the plan asks for at
-the executed heading (what the fake robot reports as ``slip_max_m_s``). Errors in m, speeds
-in m/s.
+at the same time (``plan.reference_at``, the fake robot's own reference of
+:mod:`mobman_ros.core.trajectory_set`): exactly what the fake robot reports. Slip: the
+executed platform's sideways speed (``odom`` twist linear.y and the lateral component of
+consecutive odom poses), and the sideways speed the plan asks for at the executed heading
+(what the fake robot reports as ``slip_max_m_s``). Errors in m, speeds in m/s.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import numpy as np
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.review.executed_motion import Executed
-from mobman_ros.review.reference import reference_at
 from mobman_ros.review.schedule import Execution
 from mobman_ros.review.stamps import NS
 
@@ -40,7 +39,7 @@ def track(execution: Execution, executed: Executed, robot: RobotParams) -> None:
         return
     if executed.ee_t is not None:
         picks = window(executed.ee_t, execution)
-        q_ref = reference_at(plan, (executed.ee_t[picks] - execution.start_ns) / NS).q
+        q_ref = plan.reference_at((executed.ee_t[picks] - execution.start_ns) / NS).q
         if picks.size and q_ref is not None:
             error = np.linalg.norm(executed.ee[picks] - forward_kinematics(robot, q_ref), axis=-1)
             execution.samples = int(picks.size)
@@ -60,7 +59,7 @@ def track(execution: Execution, executed: Executed, robot: RobotParams) -> None:
                 ok = dt > 0
                 slip = np.concatenate((slip, np.abs(lateral[ok] / dt[ok])))
             execution.slip_odom = float(np.max(slip))
-            reference = reference_at(plan, (executed.odom_t[picks] - execution.start_ns) / NS)
+            reference = plan.reference_at((executed.odom_t[picks] - execution.start_ns) / NS)
             if reference.platform is not None:
                 rates, heading = reference.platform_rates, pose[picks, 2]
                 asked = -rates[:, 0] * np.sin(heading) + rates[:, 1] * np.cos(heading)

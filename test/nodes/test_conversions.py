@@ -208,6 +208,21 @@ def test_plan_to_trajectories_and_back(paper):
     assert path.poses[7].pose.position.x == plan.q[7, 0]
 
 
+def test_the_planned_path_comes_back_as_the_platform_samples(paper):
+    _, plan = paper
+    path = cv.planned_path_arrays(cv.planned_path_msg(plan, STAMP, "map"))
+    np.testing.assert_allclose(path.t, plan.t, atol=1e-9)
+    np.testing.assert_allclose(path.pose, plan.q[:, :3], atol=1e-12)
+    short = cv.planned_path_msg(plan, STAMP, "map")
+    short.poses = short.poses[:1]
+    with pytest.raises(MessageError, match="2\\+ poses"):
+        cv.planned_path_arrays(short)
+    backwards = cv.planned_path_msg(plan, STAMP, "map")
+    backwards.poses = backwards.poses[::-1]
+    with pytest.raises(MessageError, match="increasing stamps"):
+        cv.planned_path_arrays(backwards)
+
+
 def test_joint_order_in_the_message_does_not_matter(paper):
     _, plan = paper
     msg = cv.arm_trajectory_msg(plan, STAMP, "map")

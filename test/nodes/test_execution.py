@@ -12,9 +12,11 @@ from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.core.scenario import load_scenario
+from mobman_ros.core.trajectory_set import JointSamples
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.executable_plan import ExecutablePlan
 from mobman_ros.nodes.execution import PlanFollower, drive_arc
+from mobman_ros.nodes.timeline import PublishedPlan
 from mobman_ros.protocol.levels import Level
 
 NS = 1_000_000_000
@@ -47,6 +49,25 @@ def run(follower: PlanFollower, until_ns: int, log: list | None = None) -> None:
             log.append((t, follower.state.q.copy(), follower.state.wheel_angles.copy()))
 
 
+def test_the_robot_and_the_planner_hold_one_reference_of_a_published_plan(paper):
+    """The fake robot's plan (read back from the messages) and the planner's record of it
+    (from the core plan) are one trajectory set: the same reference at every time, also
+    at absolute times, where the robot's late-delivery shift moves it."""
+    scenario, plan = paper
+    wheels = (0.3, -0.2)
+    robot_side = executable(plan, scenario.robot, T0, wheels)
+    planner_side = PublishedPlan(T0, plan, *cv.wheel_motion(plan, scenario.robot, wheels))
+    assert robot_side.end_ns == planner_side.end_ns == T0 + round(plan.duration * NS)
+    times = np.linspace(-0.2, plan.duration + 0.2, 41)
+    a, b = robot_side.reference_at(times), planner_side.trajectory.reference_at(times)
+    for got, want in ((a.q, b.q), (a.qd, b.qd), (a.qdd, b.qdd), (a.wheel_angles, b.wheel_angles)):
+        np.testing.assert_allclose(got, want, atol=1e-9)
+    robot_side.shift_ns = NS // 4
+    later = robot_side.reference_at_ns(T0 + NS // 4 + int(1.5 * NS)).q
+    np.testing.assert_allclose(later, planner_side.trajectory.reference_at(1.5).q, atol=1e-9)
+    assert robot_side.end_ns == planner_side.end_ns + NS // 4
+
+
 def test_drive_arc_hand_values():
     np.testing.assert_allclose(
         drive_arc(np.zeros(3), math.pi / 2, math.pi / 2), [1, 1, math.pi / 2]
@@ -60,23 +81,21 @@ def test_constant_wheel_rates_drive_a_circle(paper):
     # w_r = 25, w_l = 15 rad/s: v = r (w_r + w_l) / 2 = 1 m/s, w = r (w_r - w_l) / track = 0.5
     t = np.linspace(0.0, 2 * math.pi / 0.5, 50)
     names = WHEEL_JOINT_NAMES
-    wheels = cv.JointTrajectoryArrays(
-        T0,
-        names,
+    wheels = JointSamples(
         t,
         np.outer(t, [25.0, 15.0]),
         np.tile([25.0, 15.0], (50, 1)),
         np.zeros((50, 2)),
         np.zeros((50, 2)),
+        names,
     )
-    arm = cv.JointTrajectoryArrays(
-        T0,
-        ARM_JOINT_NAMES,
+    arm = JointSamples(
         t,
         np.zeros((50, 3)),
         np.zeros((50, 3)),
         np.zeros((50, 3)),
         np.zeros((50, 3)),
+        ARM_JOINT_NAMES,
     )
     follower = PlanFollower(robot, np.zeros(6), T0 - TICK)
     follower.offer(ExecutablePlan(T0, arm, wheels))

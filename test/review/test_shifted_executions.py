@@ -11,8 +11,8 @@ T0 = 1_700_000_000 * NS
 
 
 def test_a_shifted_run_and_its_handover_are_timed_from_the_reported_shift():
-    first = RecordedPlan(T0, T0 - NS, reported_duration=5.0)
-    second = RecordedPlan(T0 + 2 * NS, T0 + 2 * NS, reported_duration=5.0)
+    first = RecordedPlan(T0, published_ns=T0 - NS, reported_duration=5.0)
+    second = RecordedPlan(T0 + 2 * NS, published_ns=T0 + 2 * NS, reported_duration=5.0)
     shift = {"shift_s": "1.5"}
     events = [
         RobotEvent(T0 + 1 * NS, "WARN", "queued", first.name, "", {"plan": first.name, **shift}),
@@ -30,6 +30,6 @@ def test_a_shifted_run_and_its_handover_are_timed_from_the_reported_shift():
 
 
 def test_without_a_shift_the_stamps_rule():
-    plan = RecordedPlan(T0, T0 - NS, reported_duration=5.0)
+    plan = RecordedPlan(T0, published_ns=T0 - NS, reported_duration=5.0)
     (ran,) = executions([plan], [], bag_end_ns=T0 + 20 * NS)
     assert (ran.start_ns, ran.end_ns, ran.shift_ns) == (T0, T0 + 5 * NS, 0)

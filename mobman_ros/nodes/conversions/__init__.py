@@ -7,7 +7,8 @@ one module per message family; every public name is re-exported here, so callers
 - :mod:`.paths`: the end-effector path (``nav_msgs/Path`` on ``ee_path``) in and out.
 - :mod:`.obstacles`: obstacle polygons (``PolygonInstanceStamped``) and Nav2's string form.
 - :mod:`.plans`: a ``Plan`` out as its arm, wheel and base trajectories and planned path.
-- :mod:`.trajectory_arrays`: those trajectory messages back to checked arrays.
+- :mod:`.trajectory_arrays`: those messages back to the checked sample arrays of a
+  ``TrajectorySet`` (mobman_ros.core.trajectory_set).
 - :mod:`.state`: ``odom``, ``joint_states`` and ``ee_pose``.
 - :mod:`.diagnostics`: ``DiagnosticStatus`` and its ``KeyValue`` pairs.
 - :mod:`.markers`: RViz markers of obstacles, plans and the robot.
@@ -77,10 +78,9 @@ from mobman_ros.nodes.conversions.state import (
     robot_state,
 )
 from mobman_ros.nodes.conversions.trajectory_arrays import (
-    BaseTrajectoryArrays,
-    JointTrajectoryArrays,
     base_trajectory_arrays,
     joint_trajectory_arrays,
+    planned_path_arrays,
     whole_body_motion,
 )
 
@@ -107,13 +107,12 @@ __all__ = [
     "polygon_points",
     # plans out and back
     "BASE_JOINT_NAME",
-    "BaseTrajectoryArrays",
-    "JointTrajectoryArrays",
     "arm_trajectory_msg",
     "base_trajectory_arrays",
     "base_trajectory_msg",
     "base_twist",
     "joint_trajectory_arrays",
+    "planned_path_arrays",
     "planned_path_msg",
     "restamp",
     "wheel_motion",

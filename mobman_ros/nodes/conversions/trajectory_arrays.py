@@ -1,46 +1,32 @@
-"""A plan's trajectory messages back to checked arrays (what the fake robot and the review
-execute and read; the inverse of :mod:`mobman_ros.nodes.conversions.plans`).
+"""A plan's trajectory messages back to checked sample arrays, the parts of a
+:class:`~mobman_ros.core.trajectory_set.TrajectorySet` (what the fake robot executes and the
+review reads; the inverse of :mod:`mobman_ros.nodes.conversions.plans`).
 
-Times ``t`` are float seconds from the message's stamp (``stamp_ns``, integer ns); poses in
-the planning frame (m, rad), twists in the body frame (m/s, rad/s).
+Times ``t`` are float seconds from the message's stamp (integer ns); poses in the planning
+frame (m, rad). The base trajectory's body-frame twists (m/s, rad/s) become world-frame
+rates and accelerations here, once. Decoded bag messages (the review's) convert the same.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
+from nav_msgs.msg import Path
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from mobman_ros.core.errors import MessageError
+from mobman_ros.core.trajectory_set import NS, JointSamples, MotionSamples, PathSamples
 from mobman_ros.nodes.conversions.plans import BASE_JOINT_NAME
 from mobman_ros.nodes.conversions.poses import quaternion_yaw, twist_values
 from mobman_ros.nodes.conversions.stamps import duration_seconds, time_ns
 
 
-@dataclass
-class JointTrajectoryArrays:
-    """A checked ``JointTrajectory``: t (S,) [s from the stamp]; positions, velocities,
-    accelerations, effort (S, D) in the order of ``joint_names``."""
-
-    stamp_ns: int
-    joint_names: tuple[str, ...]
-    t: np.ndarray
-    positions: np.ndarray
-    velocities: np.ndarray
-    accelerations: np.ndarray
-    effort: np.ndarray
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1])
-
-
 def joint_trajectory_arrays(
     msg: JointTrajectory, joint_names: Sequence[str], label: str = "trajectory"
-) -> JointTrajectoryArrays:
-    """Arrays of a trajectory for exactly ``joint_names`` (any order in the message).
+) -> JointSamples:
+    """Samples of a trajectory for exactly ``joint_names`` (any order in the message):
+    t (S,) s; positions, velocities, accelerations, effort (S, D) in ``joint_names`` order.
 
     Raises MessageError for other joint names, no points, time_from_start not strictly
     increasing, missing positions, velocities or accelerations (effort may be empty: zeros),
@@ -69,46 +55,17 @@ def joint_trajectory_arrays(
         if not np.all(np.isfinite(array)):
             raise MessageError(f"{label} has non-finite {field}")
         columns.append(array)
-    return JointTrajectoryArrays(time_ns(msg.header.stamp), tuple(joint_names), t, *columns)
-
-
-@dataclass
-class BaseTrajectoryArrays:
-    """A checked base ``MultiDOFJointTrajectory``: t (S,); pose (S, 3) ``[x, y, heading]``
-    (heading unwrapped along the trajectory); twist and twist_rate (S, 3) ``[v, lateral,
-    yaw rate]`` in the body frame and their time derivatives."""
-
-    stamp_ns: int
-    t: np.ndarray
-    pose: np.ndarray
-    twist: np.ndarray
-    twist_rate: np.ndarray
-
-    @property
-    def duration(self) -> float:
-        return float(self.t[-1])
-
-    def world_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``[x, y, heading]`` positions, rates and accelerations (S, 3) in the world frame."""
-        c, s = np.cos(self.pose[:, 2]), np.sin(self.pose[:, 2])
-        (v, lat, w), (vd, latd, wd) = self.twist.T, self.twist_rate.T
-        rates = np.stack((v * c - lat * s, v * s + lat * c, w), axis=-1)
-        accelerations = np.stack(
-            (
-                vd * c - v * w * s - latd * s - lat * w * c,
-                vd * s + v * w * c + latd * c - lat * w * s,
-                wd,
-            ),
-            axis=-1,
-        )
-        return self.pose.copy(), rates, accelerations
+    return JointSamples(t, *columns, tuple(joint_names))
 
 
 def base_trajectory_arrays(
     msg: MultiDOFJointTrajectory, label: str = "base_trajectory"
-) -> BaseTrajectoryArrays:
-    """Arrays of the base trajectory; raises MessageError for another joint than ``base``,
-    no points, non-increasing times, missing velocities/accelerations or non-finite values."""
+) -> MotionSamples:
+    """World-frame platform samples of the base trajectory: t (S,) s; ``[x, y, heading]``
+    positions (S, 3) (heading unwrapped), rates and accelerations (S, 3) from the body-frame
+    twists ``[v, lateral, yaw rate]`` and their rates. Raises MessageError for another joint
+    than ``base``, no points, non-increasing times, missing velocities/accelerations or
+    non-finite values."""
     if list(msg.joint_names) != [BASE_JOINT_NAME]:
         raise MessageError(
             f"{label} has joints {list(msg.joint_names)}; expected ['{BASE_JOINT_NAME}']"
@@ -140,18 +97,56 @@ def base_trajectory_arrays(
     if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(twist)) and np.all(np.isfinite(rate))):
         raise MessageError(f"{label} has non-finite values")
     pose[:, 2] = np.unwrap(pose[:, 2])
-    return BaseTrajectoryArrays(time_ns(msg.header.stamp), t, pose, twist, rate)
+    return MotionSamples(t, pose, *_world_rates(pose[:, 2], twist, rate))
+
+
+def _world_rates(
+    heading: np.ndarray, twist: np.ndarray, twist_rate: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame ``[x, y, heading]`` rates and accelerations (S, 3) of body-frame twists
+    and twist rates (S, 3) ``[v, lateral, yaw rate]`` at headings (S,)."""
+    c, s = np.cos(heading), np.sin(heading)
+    (v, lat, w), (vd, latd, wd) = twist.T, twist_rate.T
+    rates = np.stack((v * c - lat * s, v * s + lat * c, w), axis=-1)
+    accelerations = np.stack(
+        (
+            vd * c - v * w * s - latd * s - lat * w * c,
+            vd * s + v * w * c + latd * c - lat * w * s,
+            wd,
+        ),
+        axis=-1,
+    )
+    return rates, accelerations
+
+
+def planned_path_arrays(msg: Path) -> PathSamples:
+    """The planned path's poses ``[x, y, heading]`` (P, 3) (heading unwrapped) at t (P,) s
+    from the header stamp; MessageError unless there are 2+ poses, their stamps increase
+    and they are finite."""
+    stamp = time_ns(msg.header.stamp)
+    t = np.array([(time_ns(p.header.stamp) - stamp) / NS for p in msg.poses])
+    pose = np.array(
+        [
+            [p.pose.position.x, p.pose.position.y, quaternion_yaw(p.pose.orientation)]
+            for p in msg.poses
+        ]
+    ).reshape(-1, 3)
+    if t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(pose)):
+        raise MessageError(
+            "planned_path needs 2+ poses with increasing stamps and finite positions"
+        )
+    pose[:, 2] = np.unwrap(pose[:, 2])
+    return PathSamples(t, pose)
 
 
 def whole_body_motion(
-    base: BaseTrajectoryArrays, arm: JointTrajectoryArrays
+    base: MotionSamples, arm: JointSamples
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``q, qd, qdd`` (S, 6) of a plan from its base and arm trajectories (same time grid)."""
     if base.t.shape != arm.t.shape or np.max(np.abs(base.t - arm.t)) > 1e-9:
         raise MessageError("base and arm trajectories must share their time_from_start grid")
-    pose, rates, accelerations = base.world_motion()
     return (
-        np.hstack((pose, arm.positions)),
-        np.hstack((rates, arm.velocities)),
-        np.hstack((accelerations, arm.accelerations)),
+        np.hstack((base.positions, arm.positions)),
+        np.hstack((base.velocities, arm.velocities)),
+        np.hstack((base.accelerations, arm.accelerations)),
     )

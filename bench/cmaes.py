@@ -37,29 +37,24 @@ on_generation, should_stop, keep)``); one history record per ``record_every`` ev
 from __future__ import annotations
 
 import math
-import time
+from typing import Unpack
 
 import numpy as np
 
 from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import (
-    CandidateArchive,
     Evaluation,
     Objective,
-    OnGeneration,
     OptimizerResult,
-    ShouldStop,
-    archive_result,
-    batch_record,
-    checked_bounds,
-    checked_evaluation,
+    RunOptions,
+    SearchRun,
+    check_run_settings,
     cost_ceiling,
+    joined,
     penalised_cost,
 )
 from mobman_ros.core.optimizers.cmaes import CmaStrategy as _Strategy
 from mobman_ros.core.optimizers.cmaes import reflect
-
-FIELDS = ("cost", "valid", "torque_ok")
 
 
 def _batch_keys(evaluation, penalty_fraction: float) -> np.ndarray:
@@ -77,10 +72,8 @@ def run_cmaes(
     sigma: float = 0.15,
     scout: int = 100,
     record_every: int = 50,
-    on_generation: OnGeneration | None = None,
-    should_stop: ShouldStop | None = None,
-    keep: int = 10,
     penalty_fraction: float = 0.05,
+    **options: Unpack[RunOptions],
 ) -> OptimizerResult:
     """Minimise ``objective`` by CMA-ES with IPOP restarts within ``evaluations``.
 
@@ -94,29 +87,27 @@ def run_cmaes(
     record per at least that many; the archive's bookkeeping costs more than a small
     batch's evaluation). Candidates are ranked by the GA's rule with ``penalty_fraction``.
     """
-    for name, value, least in (
-        ("evaluations", evaluations, 1),
-        ("seed", seed, 0),
-        ("record_every", record_every, 1),
-        ("scout", scout, 1),
-    ):
-        if isinstance(value, bool) or not isinstance(value, int) or value < least:
-            raise SettingsError(f"CMA-ES {name} must be an integer >= {least}, got {value!r}")
+    check_run_settings(
+        "CMA-ES",
+        (
+            ("evaluations", evaluations, 1),
+            ("seed", seed, 0),
+            ("record_every", record_every, 1),
+            ("scout", scout, 1),
+        ),
+        penalty_fraction,
+    )
     if population is not None and (
         isinstance(population, bool) or not isinstance(population, int) or population < 2
     ):
         raise SettingsError(f"CMA-ES population must be an integer >= 2, got {population!r}")
     if not (isinstance(sigma, (int, float)) and 0.0 < sigma <= 1.0):
         raise SettingsError(f"CMA-ES sigma must be in (0, 1] (box units), got {sigma!r}")
-    if not 0.0 <= penalty_fraction < 1.0:
-        raise SettingsError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
-    lower, upper = checked_bounds(objective)
+    run = SearchRun(objective, penalty_fraction, **options)
+    lower, upper = run.lower, run.upper
     span = upper - lower
     rng = np.random.default_rng(seed)
-    archive = CandidateArchive(lower.size, keep, penalty_fraction)
     lam = population or 4 + int(3 * math.log(lower.size))
-    start = time.perf_counter()
-    history: list = []
     pending: list[tuple[np.ndarray, Evaluation]] = []
 
     def flush() -> None:
@@ -124,30 +115,20 @@ def run_cmaes(
         if not pending:
             return
         x = np.concatenate([p[0] for p in pending])
-        evaluation = Evaluation(
-            *(np.concatenate([getattr(p[1], f) for p in pending]) for f in FIELDS)
-        )
+        evaluation = joined([p[1] for p in pending])
         pending.clear()
-        archive.add(x, evaluation)
-        record = batch_record(len(history), evaluation, archive, done, time.perf_counter() - start)
-        history.append(record)
-        if on_generation is not None:
-            on_generation(record)
+        run.archive.add(x, evaluation)
+        run.record(evaluation)
 
-    done = 0
-    cancelled = False
     strategy: _Strategy | None = None  # None: the next batch scouts for a new run's mean
-    while done < evaluations:
-        if should_stop is not None and should_stop():
-            cancelled = True
-            break
+    while run.evaluations < evaluations and not run.stop_requested():
+        left = evaluations - run.evaluations
         if strategy is None:
-            z = rng.random((min(scout, evaluations - done), lower.size))
+            z = rng.random((min(scout, left), lower.size))
         else:
-            z = strategy.ask(rng)[: evaluations - done]
+            z = strategy.ask(rng)[:left]
         x = np.clip(lower + span * reflect(z), lower, upper)
-        evaluation = checked_evaluation(objective.evaluate(x), len(x))
-        done += len(x)
+        evaluation = run.evaluate(x)
         pending.append((x, evaluation))
         if sum(len(p[0]) for p in pending) >= record_every:
             flush()
@@ -163,7 +144,7 @@ def run_cmaes(
         if strategy.done():  # IPOP: the next run has twice the population
             strategy, lam = None, 2 * strategy.lam
     flush()
-    return archive_result(archive, history, done, cancelled, start)
+    return run.result()
 
 
 __all__ = ["reflect", "run_cmaes"]

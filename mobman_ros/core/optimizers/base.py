@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, TypedDict
 
 import numpy as np
 
@@ -105,6 +105,17 @@ class OptimizerResult:
 
 OnGeneration = Callable[[GenerationRecord], None]
 ShouldStop = Callable[[], bool]
+
+
+class RunOptions(TypedDict, total=False):
+    """The keyword options every optimizer's run takes besides its own (``**options``),
+    handed to :class:`SearchRun`: ``on_generation`` gets each history record right after
+    its batch; ``should_stop()`` is asked before every batch, and True ends the run with
+    ``cancelled=True`` and what it has; ``keep``: size of the candidate archive (10)."""
+
+    on_generation: OnGeneration | None
+    should_stop: ShouldStop | None
+    keep: int
 
 
 def usable(evaluation: Evaluation) -> np.ndarray:
@@ -265,44 +276,99 @@ def checked_evaluation(evaluation: Evaluation, count: int) -> Evaluation:
     return Evaluation(cost=cost, valid=valid, torque_ok=torque_ok, violation=violation)
 
 
-def archive_result(
-    archive: CandidateArchive,
-    history: list[GenerationRecord],
-    evaluations: int,
-    cancelled: bool,
-    started: float,
-) -> OptimizerResult:
-    """The result of a run from its archive; ``started``: its ``time.perf_counter()`` start."""
-    candidates = archive.ranked()
-    return OptimizerResult(
-        best=candidates[0] if candidates else None,
-        candidates=candidates,
-        history=history,
-        evaluations=evaluations,
-        cancelled=cancelled,
-        elapsed_s=time.perf_counter() - started,
-    )
+_FIELDS = ("cost", "valid", "torque_ok")
 
 
-def batch_record(
-    generation: int,
-    evaluation: Evaluation,
-    archive: CandidateArchive,
-    evaluations: int,
-    elapsed_s: float,
-) -> GenerationRecord:
-    """The history record of one evaluated batch (after ``archive.add`` of that batch)."""
-    mask = usable(evaluation)
-    good = evaluation.cost[mask]
-    return GenerationRecord(
-        generation=generation,
-        best_cost=float(good.min()) if good.size else math.nan,
-        mean_cost=float(good.mean()) if good.size else math.nan,
-        best_so_far=archive.best_cost(),
-        valid_count=int(mask.sum()),
-        evaluations=evaluations,
-        elapsed_s=elapsed_s,
-    )
+def joined(evaluations: Sequence[Evaluation]) -> Evaluation:
+    """One evaluation of several batches, in order (cost, valid and torque_ok)."""
+    return Evaluation(*(np.concatenate([getattr(e, f) for e in evaluations]) for f in _FIELDS))
+
+
+def check_run_settings(
+    optimizer: str, counts: Iterable[tuple[str, object, int]], penalty_fraction: float
+) -> None:
+    """SettingsError unless every ``(name, value, least)`` of ``counts`` is an integer >=
+    least (a bool is not an integer here; the message names ``optimizer`` and the setting)
+    and eq 42's ``penalty_fraction`` is in [0, 1)."""
+    for name, value, least in counts:
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise SettingsError(f"{optimizer} {name} must be an integer >= {least}, got {value!r}")
+    if not 0.0 <= penalty_fraction < 1.0:
+        raise SettingsError(f"penalty_fraction must be in [0, 1), got {penalty_fraction!r}")
+
+
+class SearchRun:
+    """The bookkeeping every optimizer's run shares: the objective's checked bounds, the
+    candidate archive, the evaluation count, the history, cancellation and the result.
+
+    ``lower, upper: (D,)`` the bounds (:func:`checked_bounds`); :meth:`stop_requested` asks
+    ``should_stop``; :meth:`evaluate` evaluates a batch (checked, counted); the caller adds
+    what it keeps to :attr:`archive`, then :meth:`record` appends the history record of a
+    batch and passes it to ``on_generation``; :meth:`result` is the run's outcome. The
+    wall clock starts when the run is made.
+    """
+
+    def __init__(
+        self,
+        objective: Objective,
+        penalty_fraction: float,
+        *,
+        on_generation: OnGeneration | None = None,
+        should_stop: ShouldStop | None = None,
+        keep: int = 10,
+    ) -> None:
+        self.lower, self.upper = checked_bounds(objective)
+        self.archive = CandidateArchive(self.lower.size, keep, penalty_fraction)
+        self.history: list[GenerationRecord] = []
+        self.evaluations = 0
+        self.cancelled = False
+        self._objective = objective
+        self._on_generation = on_generation
+        self._should_stop = should_stop
+        self._started = time.perf_counter()
+
+    def stop_requested(self) -> bool:
+        """Ask ``should_stop``; True (and the run cancelled) when it says stop."""
+        if self._should_stop is not None and self._should_stop():
+            self.cancelled = True
+        return self.cancelled
+
+    def evaluate(self, x: np.ndarray) -> Evaluation:
+        """The checked evaluation of the batch ``x: (P, D)``, counted in :attr:`evaluations`."""
+        evaluation = checked_evaluation(self._objective.evaluate(x), len(x))
+        self.evaluations += len(x)
+        return evaluation
+
+    def record(self, evaluation: Evaluation, announce: bool = True) -> GenerationRecord:
+        """Append the history record of ``evaluation`` (after the archive has taken it) and,
+        when ``announce``, pass it to ``on_generation``."""
+        mask = usable(evaluation)
+        good = evaluation.cost[mask]
+        record = GenerationRecord(
+            generation=len(self.history),
+            best_cost=float(good.min()) if good.size else math.nan,
+            mean_cost=float(good.mean()) if good.size else math.nan,
+            best_so_far=self.archive.best_cost(),
+            valid_count=int(mask.sum()),
+            evaluations=self.evaluations,
+            elapsed_s=time.perf_counter() - self._started,
+        )
+        self.history.append(record)
+        if announce and self._on_generation is not None:
+            self._on_generation(record)
+        return record
+
+    def result(self) -> OptimizerResult:
+        """The outcome so far: the archive's candidates, the history, the count."""
+        candidates = self.archive.ranked()
+        return OptimizerResult(
+            best=candidates[0] if candidates else None,
+            candidates=candidates,
+            history=self.history,
+            evaluations=self.evaluations,
+            cancelled=self.cancelled,
+            elapsed_s=time.perf_counter() - self._started,
+        )
 
 
 __all__ = [
@@ -313,12 +379,14 @@ __all__ = [
     "Objective",
     "OnGeneration",
     "OptimizerResult",
+    "RunOptions",
+    "SearchRun",
     "ShouldStop",
-    "archive_result",
-    "batch_record",
+    "check_run_settings",
     "checked_bounds",
     "checked_evaluation",
     "cost_ceiling",
+    "joined",
     "penalised_cost",
     "usable",
 ]

@@ -38,22 +38,17 @@ found cheaper plans than one long run on the benchmark. Reproducible by ``settin
 from __future__ import annotations
 
 import math
-import time
+from typing import Unpack
 
 import numpy as np
 
 from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import (
-    CandidateArchive,
-    Evaluation,
     Objective,
-    OnGeneration,
     OptimizerResult,
-    ShouldStop,
-    archive_result,
-    batch_record,
-    checked_bounds,
-    checked_evaluation,
+    RunOptions,
+    SearchRun,
+    joined,
     usable,
 )
 from mobman_ros.core.optimizers.genetic import GeneticSettings
@@ -185,10 +180,8 @@ def run_seeded_cmaes(
     objective: Objective,
     settings: GeneticSettings | None = None,
     *,
-    on_generation: OnGeneration | None = None,
-    should_stop: ShouldStop | None = None,
-    keep: int = 10,
     initial: np.ndarray | None = None,
+    **options: Unpack[RunOptions],
 ) -> OptimizerResult:
     """Minimise ``objective`` by CMA-ES runs from the seeds ``initial`` (M, D), then from
     random means, within ``population_size x generations`` evaluations of ``settings``
@@ -199,17 +192,15 @@ def run_seeded_cmaes(
     settings = GeneticSettings() if settings is None else settings
     if not isinstance(settings, GeneticSettings):
         raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
-    lower, upper = checked_bounds(objective)
+    run = SearchRun(objective, settings.penalty_fraction, **options)
+    lower, upper = run.lower, run.upper
     span = np.where(upper > lower, upper - lower, 1.0)
     seeds = [] if initial is None else [np.asarray(s, dtype=float) for s in initial]
     budget = settings.population_size * settings.generations
     rng = np.random.default_rng(settings.seed)
-    archive = CandidateArchive(lower.size, keep, settings.penalty_fraction)
-    history = []
-    start = time.perf_counter()
-    done, runs, cancelled, found = 0, 0, False, False
+    runs, found = 0, False
     pending = []  # batches not yet in the history
-    while done < budget and not cancelled:
+    while run.evaluations < budget and not run.cancelled:
         if runs < len(seeds):
             mean = np.clip((seeds[runs] - lower) / span, 0.0, 1.0)
         else:
@@ -218,25 +209,17 @@ def run_seeded_cmaes(
         share = budget * runs / (len(seeds) + 1)  # a seed run's end while nothing is feasible
         strategy = CmaStrategy(mean, SIGMA, POPULATION)
         length = run_generations(lower.size)
-        while done < budget:
-            if should_stop is not None and should_stop():
-                cancelled = True
-                break
-            z = strategy.ask(rng)[: budget - done]
+        while run.evaluations < budget and not run.stop_requested():
+            z = strategy.ask(rng)[: budget - run.evaluations]
             x = np.clip(lower + span * reflect(z), lower, upper)
-            evaluation = checked_evaluation(objective.evaluate(x), len(x))
-            done += len(x)
-            archive.add(x, evaluation)
+            evaluation = run.evaluate(x)
+            run.archive.add(x, evaluation)
             found = found or bool(usable(evaluation).any())
             pending.append(evaluation)
-            if done >= (len(history) + 1) * settings.population_size or done >= budget:
-                record = batch_record(
-                    len(history), _joined(pending), archive, done, time.perf_counter() - start
-                )
-                history.append(record)
+            done = run.evaluations
+            if done >= (len(run.history) + 1) * settings.population_size or done >= budget:
+                run.record(joined(pending))
                 pending = []
-                if on_generation is not None:
-                    on_generation(record)
             if len(x) < strategy.lam:
                 break
             strategy.tell(z, feasibility_keys(evaluation))
@@ -245,16 +228,8 @@ def run_seeded_cmaes(
             if not found and runs <= len(seeds) and done >= share:
                 break
     if pending:  # cancelled between records
-        history.append(
-            batch_record(len(history), _joined(pending), archive, done, time.perf_counter() - start)
-        )
-    return archive_result(archive, history, done, cancelled, start)
-
-
-def _joined(evaluations: list[Evaluation]) -> Evaluation:
-    """One evaluation of several batches, in order."""
-    fields = ("cost", "valid", "torque_ok")
-    return Evaluation(*(np.concatenate([getattr(e, f) for e in evaluations]) for f in fields))
+        run.record(joined(pending), announce=False)
+    return run.result()
 
 
 __all__ = [

@@ -17,25 +17,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
 from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.optimizers.base import (
-    CandidateArchive,
     Evaluation,
     Objective,
-    OnGeneration,
     OptimizerResult,
-    ShouldStop,
-    archive_result,
-    batch_record,
-    checked_bounds,
-    checked_evaluation,
+    RunOptions,
+    SearchRun,
     cost_ceiling,
     usable,
 )
@@ -316,10 +310,8 @@ def run_genetic(
     objective: Objective,
     settings: GeneticSettings | None = None,
     *,
-    on_generation: OnGeneration | None = None,
-    should_stop: ShouldStop | None = None,
-    keep: int = 10,
     initial: np.ndarray | None = None,
+    **options: Unpack[RunOptions],
 ) -> OptimizerResult:
     """Minimise ``objective`` by the paper's GA; reproducible by ``settings.seed``.
 
@@ -335,35 +327,24 @@ def run_genetic(
     settings = GeneticSettings() if settings is None else settings
     if not isinstance(settings, GeneticSettings):
         raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
-    lower, upper = checked_bounds(objective)
+    run = SearchRun(objective, settings.penalty_fraction, **options)
+    lower, upper = run.lower, run.upper
     rng = np.random.default_rng(settings.seed)
     n, bits = settings.population_size, settings.bits_per_parameter
-    archive = CandidateArchive(lower.size, keep, settings.penalty_fraction)
-    start = time.perf_counter()
     genomes = rng.integers(0, 2, size=(n, lower.size * bits), dtype=np.uint8)
     if initial is not None and len(initial):
         seeded = encode(np.asarray(initial, dtype=float)[:n], lower, upper, bits)
         genomes[: len(seeded)] = seeded
-    history = []
-    evaluations = 0
-    cancelled = False
     for generation in range(settings.generations):
-        if should_stop is not None and should_stop():
-            cancelled = True
+        if run.stop_requested():
             break
         x = decode(genomes, lower, upper, bits)
-        evaluation = checked_evaluation(objective.evaluate(x), n)
-        evaluations += n
-        archive.add(x, evaluation)
-        record = batch_record(
-            generation, evaluation, archive, evaluations, time.perf_counter() - start
-        )
-        history.append(record)
-        if on_generation is not None:
-            on_generation(record)
+        evaluation = run.evaluate(x)
+        run.archive.add(x, evaluation)
+        run.record(evaluation)
         if generation + 1 < settings.generations:
             genomes = next_population(genomes, evaluation, settings, rng)
-    return archive_result(archive, history, evaluations, cancelled, start)
+    return run.result()
 
 
 __all__ = [

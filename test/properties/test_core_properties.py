@@ -36,7 +36,7 @@ from mobman_ros.core.optimizers.genetic import GeneticSettings, decode
 from mobman_ros.core.planner import motion_of, plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario import Scenario, StartState, scenario_from_dict
+from mobman_ros.core.scenario import SCENARIO_KEYS, Scenario, StartState, scenario_from_dict
 
 # Hostile genomes and paths overflow inside numpy on their way to "infeasible": expected.
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -333,23 +333,8 @@ json_tree = st.recursive(
     ),
     max_leaves=12,
 )
-SECTIONS = [
-    "path",
-    "start",
-    "goal",
-    "acceleration_bounds",
-    "weights",
-    "via_points",
-    "output_dt",
-    "safety_margin",
-    "obstacles",
-    "robot",
-    "ga",
-    "repair",
-    "start_ee_velocity",
-    "name",
-    "bogus",
-]
+# every key a scenario mapping may have, and one it may not
+SECTIONS = [*sorted(SCENARIO_KEYS), "bogus"]
 
 
 @given(
@@ -572,7 +557,7 @@ NEAR_ORIGIN = np.array([[0.0, 0.0, 0.5], [1e-300, 0.0, 0.5], [1.0, 0.0, 0.5]])
     duration=st.one_of(st.floats(0.5, 10.0), hostile_float),
     output_dt=st.one_of(st.just(0.05), hostile_float),
 )
-# Bugs these found, kept as fixed examples (fixed in core/scenario.py): huge coordinates made
+# Bugs these found, kept as fixed examples (fixed in core/scenario/model.py): huge coordinates made
 # the spline singular (LinAlgError), a huge duration overflowed (OverflowError), a tiny
 # output_dt asked for 1e301 samples (ValueError), points 1e-300 m apart made a NaN path
 # (refused, but as "start end-effector [nan, nan, nan] is out of reach").
@@ -650,7 +635,7 @@ def test_the_independent_footprint_check_catches_an_obstacle_on_the_path():
 @pytest.mark.parametrize("timed", [False, True])
 def test_a_path_of_ten_thousand_poses_is_refused_before_any_work(timed):
     # Found by the node fuzz: the path spline is solved densely, so 10k waypoints asked for
-    # two 800 MB matrices and minutes of the planning thread (fixed in core/scenario.py).
+    # two 800 MB matrices and minutes of the planning thread (fixed in core/scenario/model.py).
     points = np.linspace(PAPER_LINE[0], PAPER_LINE[1], 10_000)
     times = np.linspace(0.0, 5.0, 10_000) if timed else None
     with pytest.raises(PlanningInputError, match="10000 waypoints; expected at most"):

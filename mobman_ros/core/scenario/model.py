@@ -1,27 +1,20 @@
-"""A planning scenario: path, duration, obstacles, start, goals, bounds, weights, settings.
-
-Loaded from YAML (see ``config/scenarios/``) or built in code. Every refusal is a
-:class:`~mobman_ros.core.errors.ScenarioError` (or PolygonError) naming the bad key.
-Frames and units: positions in ``map`` (m), angles rad, times s.
-"""
+"""The Scenario dataclass and its parts (the start state, the eq 41 repair settings),
+validated when built; the bounds that keep a scenario's numerics finite."""
 
 from __future__ import annotations
 
 import dataclasses
-import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from mobman_ros.core.ee_paths import EndEffectorPath
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.geometry import validate_polygon
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
+from mobman_ros.core.scenario.values import finite, positive
 
 # Bounds that keep the numerics finite (squared lengths and times, spline knot spacing) and
 # the plan's size bounded; input beyond them is refused with a ScenarioError.
@@ -128,7 +121,7 @@ class Scenario:
                 f"path.waypoints reach {np.max(np.abs(points)):.3g} m from the origin; expected "
                 f"coordinates within +-{MAX_COORDINATE_M:g} m"
             )
-        _positive("duration", self.duration)
+        positive("duration", self.duration)
         times = None if self.times is None else np.asarray(self.times, dtype=float)
         if times is not None:
             if times.shape != (points.shape[0],) or not np.all(np.isfinite(times)):
@@ -161,9 +154,9 @@ class Scenario:
         self._check_join(points, times)
         for name in ("goal_heading", "goal_shoulder"):
             if getattr(self, name) is not None:
-                _finite(name, getattr(self, name))
+                finite(name, getattr(self, name))
         velocity = tuple(
-            _finite(f"start_ee_velocity[{i}]", v) for i, v in enumerate(self.start_ee_velocity)
+            finite(f"start_ee_velocity[{i}]", v) for i, v in enumerate(self.start_ee_velocity)
         )
         if len(velocity) != 3:
             raise ScenarioError(
@@ -171,7 +164,7 @@ class Scenario:
             )
         object.__setattr__(self, "start_ee_velocity", velocity)
         acceleration = tuple(
-            _finite(f"start_ee_acceleration[{i}]", v)
+            finite(f"start_ee_acceleration[{i}]", v)
             for i, v in enumerate(self.start_ee_acceleration)
         )
         if len(acceleration) != 3:
@@ -180,14 +173,14 @@ class Scenario:
             )
         object.__setattr__(self, "start_ee_acceleration", acceleration)
         for name in ("eps", "lam", "safety_margin"):
-            _finite(name, getattr(self, name))
+            finite(name, getattr(self, name))
         for name in ("eps", "lam", "safety_margin"):
             if getattr(self, name) < 0:
                 raise ScenarioError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.eps == 0 and self.lam == 0:
             raise ScenarioError("eps and lam are both 0: the cost would be constant")
         for name in ("heading_acceleration", "shoulder_acceleration"):
-            lo, hi = (_finite(f"{name}[{i}]", v) for i, v in enumerate(getattr(self, name)))
+            lo, hi = (finite(f"{name}[{i}]", v) for i, v in enumerate(getattr(self, name)))
             if not lo < hi:
                 raise ScenarioError(f"{name} needs lower < upper, got [{lo}, {hi}]")
             object.__setattr__(self, name, (lo, hi))
@@ -195,7 +188,7 @@ class Scenario:
             raise ScenarioError(
                 f"via_points must be an integer in [3, 1000], got {self.via_points!r}"
             )
-        _positive("output_dt", self.output_dt)
+        positive("output_dt", self.output_dt)
         if self.output_dt > self.duration:
             raise ScenarioError(
                 f"output_dt {self.output_dt} s is longer than the duration {self.duration} s"
@@ -221,7 +214,7 @@ class Scenario:
             "heading_acceleration",
             "shoulder_acceleration",
         ):
-            _finite(f"start.{name}", getattr(self.start, name))
+            finite(f"start.{name}", getattr(self.start, name))
         for name in ("x", "y"):
             if abs(getattr(self.start, name)) > MAX_COORDINATE_M:
                 raise ScenarioError(
@@ -236,7 +229,7 @@ class Scenario:
         object.__setattr__(self, "obstacles", polygons)
 
     def _check_join(self, points: np.ndarray, times: np.ndarray | None) -> None:
-        join = _finite("path.join_duration", self.join_duration)
+        join = finite("path.join_duration", self.join_duration)
         object.__setattr__(self, "join_duration", join)
         if join == 0.0:
             return
@@ -305,183 +298,3 @@ class Scenario:
             "ga": self.ga.to_dict(),
             "repair": dataclasses.asdict(self.repair),
         }
-
-
-_TOP_KEYS = {
-    "method",
-    "start_ee_velocity",
-    "start_ee_acceleration",
-    "name",
-    "description",
-    "path",
-    "start",
-    "goal",
-    "acceleration_bounds",
-    "weights",
-    "via_points",
-    "output_dt",
-    "safety_margin",
-    "obstacles",
-    "robot",
-    "ga",
-    "repair",
-}
-
-
-def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
-    """Build a Scenario from the YAML/JSON mapping form; unknown keys are refused by name."""
-    if not isinstance(data, Mapping):
-        raise ScenarioError(f"a scenario must be a mapping of keys, got {type(data).__name__}")
-    _only(data, _TOP_KEYS, "scenario")
-    path = _section(data, "path")
-    _only(path, {"waypoints", "duration", "times", "join_duration"}, "path")
-    if "waypoints" not in path:
-        raise ScenarioError("path.waypoints is missing: give at least one [x, y, z] point")
-    waypoints = _array("path.waypoints", path["waypoints"])
-    if waypoints.size == 0:
-        raise ScenarioError("path.waypoints is empty: give at least one [x, y, z] point")
-    start = _section(data, "start")
-    _only(start, {f.name for f in dataclasses.fields(StartState)}, "start")
-    goal = _section(data, "goal")
-    _only(goal, {"heading", "shoulder"}, "goal")
-    bounds = _section(data, "acceleration_bounds")
-    _only(bounds, {"heading", "shoulder"}, "acceleration_bounds")
-    weights = _section(data, "weights")
-    _only(weights, {"eps", "lam"}, "weights")
-    repair = _section(data, "repair")
-    _only(repair, {f.name for f in dataclasses.fields(RepairSettings)}, "repair")
-    defaults = Scenario.__dataclass_fields__
-    kwargs: dict[str, Any] = {
-        "name": str(data.get("name", "scenario")),
-        "method": str(data.get("method", defaults["method"].default)),
-        "waypoints": waypoints,
-        "duration": _number("path.duration", path.get("duration", defaults["duration"].default)),
-        "times": None if path.get("times") is None else _array("path.times", path["times"]),
-        "join_duration": _number("path.join_duration", path.get("join_duration", 0.0)),
-        "start": StartState(
-            **{k: (v if k == "elbow" else _number(f"start.{k}", v)) for k, v in start.items()}
-        ),
-        "goal_heading": _optional_number("goal.heading", goal.get("heading")),
-        "goal_shoulder": _optional_number("goal.shoulder", goal.get("shoulder")),
-        "eps": _number("weights.eps", weights.get("eps", 1.0)),
-        "lam": _number("weights.lam", weights.get("lam", 1.0)),
-        "obstacles": tuple(
-            _array(f"obstacles[{i}]", p) for i, p in enumerate(_list(data, "obstacles"))
-        ),
-        "robot": RobotParams.from_dict(_section(data, "robot")),
-        "ga": GeneticSettings.from_dict(_section(data, "ga")),
-        "repair": RepairSettings(**{k: _repair_value(k, v) for k, v in repair.items()}),
-    }
-    for key in ("heading", "shoulder"):
-        if key in bounds:
-            kwargs[f"{key}_acceleration"] = _vector(f"acceleration_bounds.{key}", bounds[key], 2)
-    for key in ("start_ee_velocity", "start_ee_acceleration"):
-        if key in data:
-            kwargs[key] = _vector(key, data[key], 3)
-    for key in ("via_points",):
-        if key in data:
-            value = data[key]
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ScenarioError(f"{key} must be an integer, got {value!r}")
-            kwargs[key] = value
-    for key in ("output_dt", "safety_margin"):
-        if key in data:
-            kwargs[key] = _number(key, data[key])
-    return Scenario(**kwargs)
-
-
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario YAML file; every problem is a ScenarioError with a one-line reason."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario file {path} does not exist") from None
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ScenarioError(f"{path} is not valid YAML{where}") from None
-    if data is None:
-        raise ScenarioError(f"{path} is empty")
-    scenario = scenario_from_dict(data)
-    if "name" not in data:
-        scenario = scenario.with_changes(name=path.stem)
-    return scenario
-
-
-def _only(mapping: Mapping[str, Any], allowed: set[str], where: str) -> None:
-    unknown = sorted(set(mapping) - allowed)
-    if unknown:
-        raise ScenarioError(
-            f"unknown key(s) {unknown} in {where}; expected some of {sorted(allowed)}"
-        )
-
-
-def _list(data: Mapping[str, Any], key: str) -> list[Any]:
-    value = data.get(key) or []
-    if not isinstance(value, (list, tuple)):
-        raise ScenarioError(f"{key} must be a list, got {value!r}")
-    return list(value)
-
-
-def _vector(name: str, value: Any, size: int) -> tuple[float, ...]:
-    array = _array(name, value)
-    if array.shape != (size,):
-        raise ScenarioError(f"{name} must be a list of {size} numbers, got {value!r}")
-    return tuple(float(v) for v in array)
-
-
-def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
-    value = data.get(key) or {}
-    if not isinstance(value, Mapping):
-        raise ScenarioError(f"{key} must be a mapping, got {value!r}")
-    return value
-
-
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{name} must be a number, got {value!r}")
-    return _finite(name, value)
-
-
-def _optional_number(name: str, value: Any) -> float | None:
-    return None if value is None else _number(name, value)
-
-
-def _finite(name: str, value: Any) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{name} must be finite, got {value}")
-    return value
-
-
-def _positive(name: str, value: Any) -> float:
-    value = _finite(name, value)
-    if value <= 0:
-        raise ScenarioError(f"{name} must be > 0, got {value}")
-    return value
-
-
-def _array(name: str, value: Any) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{name} must be numbers, got {value!r}") from None
-    if not np.all(np.isfinite(array)):
-        raise ScenarioError(f"{name} contains NaN or infinite values")
-    return array
-
-
-def _repair_value(key: str, value: Any) -> float | int:
-    if key in ("max_multiple", "attempts", "seed"):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ScenarioError(f"repair.{key} must be a non-negative integer, got {value!r}")
-        return value
-    number = _number(f"repair.{key}", value)
-    if number <= 0:
-        raise ScenarioError(f"repair.{key} must be > 0, got {number}")
-    return number

@@ -19,6 +19,7 @@ quadrilateral (an obstacle wholly inside the swept band).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -91,6 +92,21 @@ def substeps_needed(poses: np.ndarray, length: float, width: float, margin: floa
     return min(n, MAX_SUBSTEPS)
 
 
+class Sweep(NamedTuple):
+    """A trajectory's footprint swept step by step: the sub-sample times ``times`` (M,) s
+    and whether the sweep from each to the next touches an obstacle, ``hits`` (M - 1,)."""
+
+    times: np.ndarray
+    hits: np.ndarray
+
+    def first_contact(self) -> float | None:
+        """Start time (s, on the trajectory's clock) of the first swept step that touches an
+        obstacle, or None when the whole trajectory is clear."""
+        if not self.hits.any():
+            return None
+        return float(self.times[int(np.argmax(self.hits))])
+
+
 def swept_collisions(
     obstacles: ObstacleSet,
     t: np.ndarray,
@@ -100,13 +116,13 @@ def swept_collisions(
     length: float,
     width: float,
     margin: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> Sweep:
     """The footprint swept along a sampled trajectory, sub-sampled to SWEEP_TOLERANCE.
 
     t: (S,) s; q, qd, qdd: (S, 6) (only x, y, heading are used), interpolated with quintic
-    Hermite between samples. Returns the sub-sample times (M,) and whether the sweep from
-    each to the next touches an obstacle (M - 1,), the footprint grown by ``margin +
-    SWEEP_TOLERANCE``.
+    Hermite between samples. Returns the :class:`Sweep` of the sub-samples, the footprint
+    grown by ``margin + SWEEP_TOLERANCE``; its :meth:`~Sweep.first_contact` is when the
+    footprint first touches an obstacle.
     """
     t = np.asarray(t, float)
     base = np.asarray(q, float)[:, :3]
@@ -120,22 +136,4 @@ def swept_collisions(
     else:
         fine = t
     hits = swept_step_collisions(obstacles, base, length, width, margin + SWEEP_TOLERANCE)
-    return fine, hits
-
-
-def first_contact(
-    obstacles: ObstacleSet,
-    t: np.ndarray,
-    q: np.ndarray,
-    qd: np.ndarray,
-    qdd: np.ndarray,
-    length: float,
-    width: float,
-    margin: float = 0.0,
-) -> float | None:
-    """Start time (s, on ``t``'s clock) of the first swept step that touches an obstacle,
-    or None when the whole trajectory is clear (see :func:`swept_collisions`)."""
-    fine, hits = swept_collisions(obstacles, t, q, qd, qdd, length, width, margin)
-    if not hits.any():
-        return None
-    return float(fine[int(np.argmax(hits))])
+    return Sweep(fine, hits)

@@ -27,7 +27,7 @@ import numpy as np
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.stopping import hold_plan, stop_plan
-from mobman_ros.core.sweep import first_contact
+from mobman_ros.core.sweep import swept_collisions
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
 from mobman_ros.protocol.levels import Level
@@ -142,9 +142,9 @@ class SafetyMonitor:
         inside = (plan.t > lo) & (plan.t < hi)
         t = np.concatenate(([lo], plan.t[inside], [hi]))
         q, qd, qdd = interpolate_quintic(plan.t, plan.q, plan.qd, plan.qdd, t)
-        hit = first_contact(
+        hit = swept_collisions(
             obstacles, t, q, qd, qdd, r.platform_length, r.platform_width, self.settings.margin
-        )
+        ).first_contact()
         return None if hit is None else record.stamp_ns + int(round(hit * NS))
 
     def stop_contact(self, stop: StopRecord, obstacles: ObstacleSet) -> int | None:

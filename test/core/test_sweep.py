@@ -8,7 +8,6 @@ import pytest
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.sweep import (
     SWEEP_TOLERANCE,
-    first_contact,
     substeps_needed,
     swept_collisions,
     swept_step_collisions,
@@ -40,7 +39,7 @@ def test_a_thin_obstacle_between_two_samples_is_caught():
     assert not obstacles.collides(poses[:, :2], poses[:, 2], L, W).any()
     assert swept_step_collisions(obstacles, poses, L, W).tolist() == [True]
     t, q, qd, qdd = straight(0.0, 3.0, 2)
-    assert first_contact(obstacles, t, q, qd, qdd, L, W) == pytest.approx(0.0)
+    assert swept_collisions(obstacles, t, q, qd, qdd, L, W).first_contact() == pytest.approx(0.0)
 
 
 def test_a_post_beside_the_sweep_is_clear_and_touching_counts():
@@ -79,12 +78,12 @@ def test_turning_in_place_sweeps_the_corners_circle():
 def test_first_contact_is_the_step_that_reaches_the_obstacle():
     obstacles = ObstacleSet([square(3.0, 0.0, 0.6)])
     t, q, qd, qdd = straight(0.0, 5.0, 51)  # 5 m/s, front at x + 0.7
-    hit = first_contact(obstacles, t, q, qd, qdd, L, W)
+    hit = swept_collisions(obstacles, t, q, qd, qdd, L, W).first_contact()
     # the front edge reaches x = 2.7 when P is at 2.0, t = 0.4 s
     assert hit is not None and 0.38 <= hit <= 0.4 + 1e-9
     clear = ObstacleSet([square(3.0, 2.0, 0.6)])
-    assert first_contact(clear, t, q, qd, qdd, L, W) is None
-    assert first_contact(ObstacleSet([]), t, q, qd, qdd, L, W) is None
+    assert swept_collisions(clear, t, q, qd, qdd, L, W).first_contact() is None
+    assert swept_collisions(ObstacleSet([]), t, q, qd, qdd, L, W).first_contact() is None
 
 
 def test_sweep_tolerance_is_small():

@@ -8,7 +8,7 @@ import pytest
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.scenario import load_scenario
-from mobman_ros.core.sweep import first_contact
+from mobman_ros.core.sweep import swept_collisions
 from mobman_ros.nodes.safety import Action, SafetyMonitor, SafetySettings
 from mobman_ros.nodes.timeline import NS, PlanTimeline, PublishedPlan
 from mobman_ros.protocol.levels import Level
@@ -82,7 +82,9 @@ def test_close_ahead_stops_before_it(setup):
     assert monitor.stop_contact(stop, obstacles) is None
     r = scenario.robot
     s = stop.plan
-    hit = first_contact(obstacles, s.t, s.q, s.qd, s.qdd, r.platform_length, r.platform_width)
+    hit = swept_collisions(
+        obstacles, s.t, s.q, s.qd, s.qdd, r.platform_length, r.platform_width
+    ).first_contact()
     assert hit is None
     assert np.all(s.qd[-1] == 0.0)
 

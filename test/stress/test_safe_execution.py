@@ -44,7 +44,7 @@ from mobman_ros.core.geometry import ObstacleSet, footprint_corners
 from mobman_ros.core.planner import plan_scenario
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
-from mobman_ros.core.sweep import first_contact, swept_step_collisions
+from mobman_ros.core.sweep import swept_collisions, swept_step_collisions
 from mobman_ros.core.trajectories import interpolate_quintic
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.qos import LATCHED
@@ -304,7 +304,7 @@ def draw_trial(rng, t, q, qd, qdd, earliest: float) -> tuple[float, float, float
             center = interpolate_quintic(t, q, qd, qdd, np.array([center_time]))[0][0, :2]
             polygon = square(center, side)
             obstacles = ObstacleSet([polygon])
-            hit = first_contact(obstacles, *seg, L, W)
+            hit = swept_collisions(obstacles, *seg, L, W).first_contact()
             if hit is None or hit <= drop + 0.05:
                 break  # touching already, or past the route's end: draw again
             if hit - drop >= lead:

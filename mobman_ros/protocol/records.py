@@ -34,6 +34,15 @@ class Outcome(StrEnum):
     PROGRESS = "progress"
 
 
+# The level of a planning status, by its outcome.
+LEVELS = {
+    Outcome.PUBLISHED: Level.OK,
+    Outcome.FAILED: Level.ERROR,
+    Outcome.STOPPED: Level.WARN,
+    Outcome.PROGRESS: Level.OK,
+}
+
+
 class ProtocolError(ValueError):
     """A status's values do not make the record they claim to be."""
 
@@ -72,13 +81,20 @@ class Record:
 
     OUTCOME: ClassVar[Outcome]
     LEVEL: ClassVar[Level]
+    MESSAGE: ClassVar[str]  # the message, a str.format template of the fields
 
     request: int
+
+    def __init_subclass__(cls, *, outcome: Outcome, message: str, **kw) -> None:
+        """A record class names its outcome (its level is the outcome's, LEVELS) and its
+        message template: ``class RequestFailed(Record, outcome=..., message="...")``."""
+        super().__init_subclass__(**kw)
+        cls.OUTCOME, cls.LEVEL, cls.MESSAGE = outcome, LEVELS[outcome], message
 
     @property
     def message(self) -> str:
         """The status message (for humans and logs; readers use the values)."""
-        raise NotImplementedError
+        return self.MESSAGE.format_map({f.name: getattr(self, f.name) for f in fields(self)})
 
     def to_values(self) -> dict[str, Value]:
         """The status values: ``outcome`` first, then each field that is not None."""
@@ -130,13 +146,12 @@ def _is_tuple(hint: object) -> bool:
 
 
 @dataclass(frozen=True)
-class GenerationProgress(Record):
+class GenerationProgress(
+    Record, outcome=Outcome.PROGRESS, message="request {request}: generation {generation}"
+):
     """One GA generation (at most 10 Hz): costs over its valid individuals, the figures of
     its best (total torque N^2 m^2 s, manipulability summed over the via-points), the
     evaluations so far and the wall time since planning began (s)."""
-
-    OUTCOME: ClassVar[Outcome] = Outcome.PROGRESS
-    LEVEL: ClassVar[Level] = Level.OK
 
     generation: int
     best_cost: float
@@ -148,20 +163,15 @@ class GenerationProgress(Record):
     evaluations: int
     elapsed_s: float
 
-    @property
-    def message(self) -> str:
-        return f"request {self.request}: generation {self.generation}"
-
 
 @dataclass(frozen=True)
-class PlanPublished(Record):
+class PlanPublished(
+    Record, outcome=Outcome.PUBLISHED, message="request {request}: plan {plan} published ({start})"
+):
     """A request's plan is out: its stamp text ``plan``, where it starts (``start``), how
     long after publishing it starts (``starts_in_s``, s), its figures, the search effort and
     the whole cost history (one entry per generation; nan where none was valid).
     ``via_points`` and the histories are always given by the planner."""
-
-    OUTCOME: ClassVar[Outcome] = Outcome.PUBLISHED
-    LEVEL: ClassVar[Level] = Level.OK
 
     source: str
     plan: str
@@ -180,41 +190,23 @@ class PlanPublished(Record):
     history_mean_cost: tuple[float, ...] | None = None
     history_best_so_far: tuple[float, ...] | None = None
 
-    @property
-    def message(self) -> str:
-        return f"request {self.request}: plan {self.plan} published ({self.start})"
-
 
 @dataclass(frozen=True)
-class RequestFailed(Record):
+class RequestFailed(Record, outcome=Outcome.FAILED, message="request {request} failed: {reason}"):
     """A request ended without a plan; ``reason`` says why."""
-
-    OUTCOME: ClassVar[Outcome] = Outcome.FAILED
-    LEVEL: ClassVar[Level] = Level.ERROR
 
     source: str
     reason: str
 
-    @property
-    def message(self) -> str:
-        return f"request {self.request} failed: {self.reason}"
-
 
 @dataclass(frozen=True)
-class RequestStopped(Record):
+class RequestStopped(Record, outcome=Outcome.STOPPED, message="request {request} {reason}"):
     """A request stopped before its plan was out: superseded (``by`` the newer request's
     id when it never started) or cancelled; ``reason`` as in the message."""
-
-    OUTCOME: ClassVar[Outcome] = Outcome.STOPPED
-    LEVEL: ClassVar[Level] = Level.WARN
 
     source: str
     reason: str
     by: int | None = None
-
-    @property
-    def message(self) -> str:
-        return f"request {self.request} {self.reason}"
 
 
 RECORDS: dict[str, type[Record]] = {

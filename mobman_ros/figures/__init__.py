@@ -6,4 +6,6 @@ pyplot) and ``Figure.savefig``, which renders with Agg, so no display is needed.
 
 - :mod:`.convergence`: cost against generation (the paper's left-hand plots).
 - :mod:`.scene`: the motion seen from above (the paper's right-hand plots).
+- :mod:`.axes`: the labels, title, grid and legend every single-panel figure ends with
+  (the review's figures too).
 """

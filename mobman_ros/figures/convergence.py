@@ -13,6 +13,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from numpy.typing import ArrayLike
 
+from mobman_ros.figures.axes import label_axes
+
 # Log scale when the positive costs drawn span more than this factor.
 LOG_SCALE_SPAN = 20.0
 
@@ -63,9 +65,4 @@ def draw_convergence(
     if positive.size and positive.size == np.isfinite(values).sum():
         if positive.max() > LOG_SCALE_SPAN * positive.min():
             ax.set_yscale("log")
-    ax.set_xlabel("generation")
-    ax.set_ylabel("cost f (eq 21)")
-    if title:
-        ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize="small")
+    label_axes(ax, "generation", "cost f (eq 21)", title, "upper right")

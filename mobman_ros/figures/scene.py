@@ -16,6 +16,7 @@ from matplotlib.patches import Polygon
 from numpy.typing import ArrayLike
 
 from mobman_ros.core.geometry import footprint_corners
+from mobman_ros.figures.axes import label_axes
 
 FOOTPRINT_INTERVAL = 0.5  # s between drawn footprints
 
@@ -130,9 +131,4 @@ def draw_scene(
     ax.plot(*ee[-1], marker="s", color="C0", linestyle="none")
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
-    ax.set_xlabel("x (m, map)")
-    ax.set_ylabel("y (m, map)")
-    if title:
-        ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    label_axes(ax, "x (m, map)", "y (m, map)", title)

@@ -14,6 +14,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from mobman_ros.core.kinematics import forward_kinematics
+from mobman_ros.figures.axes import label_axes
 from mobman_ros.figures.scene import (
     draw_footprints,
     draw_obstacles,
@@ -21,7 +22,6 @@ from mobman_ros.figures.scene import (
     footprint_indices,
 )
 from mobman_ros.review.assembly import Review
-from mobman_ros.review.figure_style import label_axes
 from mobman_ros.review.schedule import plan_time_segments, segment_samples
 from mobman_ros.review.stamps import NS
 from mobman_ros.review.topics import TOPIC_ARM, TOPIC_BASE, TOPIC_ODOM, TOPIC_PLANNED_PATH

@@ -16,8 +16,9 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from mobman_ros.core.kinematics import manipulability_of
+from mobman_ros.figures.axes import label_axes
 from mobman_ros.review.assembly import Review
-from mobman_ros.review.figure_style import EXECUTED, PLANNED, TIME_LABEL, label_axes
+from mobman_ros.review.figure_style import EXECUTED, PLANNED, TIME_LABEL
 from mobman_ros.review.plan_metrics import planned_manipulability
 from mobman_ros.review.schedule import plan_time_segments, segment_samples
 from mobman_ros.review.stamps import NS

@@ -15,7 +15,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar, get_type_hints
 
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -27,31 +27,34 @@ from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.scenario import RepairSettings, Scenario, scenario_from_dict
 from mobman_ros.nodes.conversions import parse_polygons
 
+T = TypeVar("T")
+
 
 @dataclass(frozen=True)
 class ParameterSpec:
     """One declared parameter: default (its type is the parameter's type), description and
-    an optional inclusive range."""
+    optional inclusive ``bounds``, an integer range for an integer default and a
+    floating-point range otherwise."""
 
     name: str
     default: Any
     description: str
-    float_range: tuple[float, float] | None = None
-    integer_range: tuple[int, int] | None = None
+    bounds: tuple[float, float] | None = None
     read_only: bool = False
 
     def descriptor(self) -> ParameterDescriptor:
         descriptor = ParameterDescriptor(
             name=self.name, description=self.description, read_only=self.read_only
         )
-        if self.float_range is not None:
-            lo, hi = self.float_range
+        if self.bounds is None:
+            return descriptor
+        lo, hi = self.bounds
+        if isinstance(self.default, int) and not isinstance(self.default, bool):
+            descriptor.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+        else:
             descriptor.floating_point_range = [
                 FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
             ]
-        if self.integer_range is not None:
-            lo, hi = self.integer_range
-            descriptor.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
         return descriptor
 
 
@@ -113,40 +116,82 @@ def robot_specs() -> list[ParameterSpec]:
     return specs
 
 
+# The template Scenario's values that are planner parameters: name (the mapping form's
+# section.key; a top-level key or path.duration alone) -> (description, bounds or None).
+# Defaults are the Scenario's own (NaN for an automatic goal).
+_SCENARIO_DESCRIPTIONS = {
+    "duration": (
+        "T, s: duration of a path whose pose stamps do not increase (rest-to-rest timing)",
+        (0.01, 3600.0),
+    ),
+    "via_points": ("N via-points t_j = j T / (N - 1)", (3, 1000)),
+    "output_dt": ("sample spacing of the published trajectories, s", (0.001, 10.0)),
+    "safety_margin": ("footprint growth for the via-point obstacle test, m", (0.0, 10.0)),
+    "weights.eps": ("eps of eq 21: weight of integral(tau^T tau dt)", None),
+    "weights.lam": ("lam of eq 21: weight of integral((w_m - w) dt)", None),
+    "start.x": ("start platform x, m (when no robot state is fresh)", None),
+    "start.y": ("start platform y, m (when no robot state is fresh)", None),
+    "start.heading": ("start platform heading theta3, rad", None),
+    "start.elbow": ("elbow branch of the start IK: 'up' or 'down'", None),
+    "goal.heading": ("theta3 at T, rad; NaN = automatic", None),
+    "goal.shoulder": ("theta5 at T, rad; NaN = the start shoulder", None),
+    "acceleration_bounds.heading": (
+        "bounds [lower, upper] of the encoded theta3 boundary accelerations, rad/s^2",
+        None,
+    ),
+    "acceleration_bounds.shoulder": (
+        "bounds [lower, upper] of the encoded theta5 boundary accelerations, rad/s^2",
+        None,
+    ),
+}
+
+
+def _scenario_specs() -> list[ParameterSpec]:
+    """The ``_SCENARIO_DESCRIPTIONS`` parameters with the template Scenario's defaults."""
+    form = Scenario(waypoints=np.array(_PLACEHOLDER_PATH)).to_dict()
+    form |= form.pop("path")
+    specs = []
+    for name, (text, bounds) in _SCENARIO_DESCRIPTIONS.items():
+        value = form
+        for key in name.split("."):
+            value = value[key]
+        specs.append(ParameterSpec(name, math.nan if value is None else value, text, bounds))
+    return specs
+
+
 def planner_specs() -> list[ParameterSpec]:
     """Every parameter of ``mobman_planner`` (msg_docs/planner_node.md)."""
-    scenario_defaults = Scenario.__dataclass_fields__
     specs = [
         ParameterSpec("frame_id", "map", "planning frame of ee_path, obstacles and all outputs"),
         ParameterSpec(
             "method",
-            str(scenario_defaults["method"].default),
+            str(Scenario.__dataclass_fields__["method"].default),
             "planning method: 'general' (any request) or 'paper' (Chen & Zalzala's exact method)",
         ),
         ParameterSpec(
             "state_timeout",
             1.0,
             "odom/joint_states older than this (s) are not used",
-            float_range=(0.0, 3600.0),
+            (0.0, 3600.0),
         ),
         ParameterSpec(
             "handover_delay",
             1.0,
             "a plan replacing a moving one starts this long (s) after the request; must exceed "
             "the planning time and start_lead",
-            float_range=(0.05, 60.0),
+            (0.05, 60.0),
         ),
         ParameterSpec(
             "handover_retries",
             2,
             "replans with a later handover when planning was too slow",
-            integer_range=(0, 10),
+            (0, 10),
         ),
         ParameterSpec(
             "start_lead",
             0.2,
             "a plan from rest starts this long (s) after it is published",
-            float_range=(0.0, 10.0),
+            (0.0, 10.0),
         ),
         ParameterSpec(
             "replan_on_obstacles", True, "replan the last path when the obstacles change"
@@ -156,45 +201,7 @@ def planner_specs() -> list[ParameterSpec]:
             "",
             "obstacle polygons in the planning frame, Nav2 style '[[[x, y], [x, y], ...], ...]'",
         ),
-        ParameterSpec(
-            "duration",
-            float(scenario_defaults["duration"].default),
-            "T, s: duration of a path whose pose stamps do not increase (rest-to-rest timing)",
-            float_range=(0.01, 3600.0),
-        ),
-        ParameterSpec(
-            "via_points", 20, "N via-points t_j = j T / (N - 1)", integer_range=(3, 1000)
-        ),
-        ParameterSpec(
-            "output_dt",
-            0.05,
-            "sample spacing of the published trajectories, s",
-            float_range=(0.001, 10.0),
-        ),
-        ParameterSpec(
-            "safety_margin",
-            0.05,
-            "footprint growth for the via-point obstacle test, m",
-            float_range=(0.0, 10.0),
-        ),
-        ParameterSpec("weights.eps", 1.0, "eps of eq 21: weight of integral(tau^T tau dt)"),
-        ParameterSpec("weights.lam", 1.0, "lam of eq 21: weight of integral((w_m - w) dt)"),
-        ParameterSpec("start.x", 0.0, "start platform x, m (when no robot state is fresh)"),
-        ParameterSpec("start.y", 0.0, "start platform y, m (when no robot state is fresh)"),
-        ParameterSpec("start.heading", 0.0, "start platform heading theta3, rad"),
-        ParameterSpec("start.elbow", "up", "elbow branch of the start IK: 'up' or 'down'"),
-        ParameterSpec("goal.heading", math.nan, "theta3 at T, rad; NaN = automatic"),
-        ParameterSpec("goal.shoulder", math.nan, "theta5 at T, rad; NaN = the start shoulder"),
-        ParameterSpec(
-            "acceleration_bounds.heading",
-            [-1.0, 1.0],
-            "bounds [lower, upper] of the encoded theta3 boundary accelerations, rad/s^2",
-        ),
-        ParameterSpec(
-            "acceleration_bounds.shoulder",
-            [-1.0, 1.0],
-            "bounds [lower, upper] of the encoded theta5 boundary accelerations, rad/s^2",
-        ),
+        *_scenario_specs(),
     ]
     repair = RepairSettings()
     for f in dataclasses.fields(RepairSettings):
@@ -205,7 +212,7 @@ def planner_specs() -> list[ParameterSpec]:
                 f"repair.{f.name}",
                 value if integer else float(value),
                 _REPAIR_DESCRIPTIONS[f.name],
-                integer_range=(0, 2**62) if integer else None,
+                (0, 2**62) if integer else None,
             )
         )
     specs += robot_specs()
@@ -213,10 +220,8 @@ def planner_specs() -> list[ParameterSpec]:
     for f in dataclasses.fields(GeneticSettings):
         value = getattr(ga, f.name)
         text, bounds = _GA_DESCRIPTIONS[f.name]
-        if isinstance(value, int):
-            specs.append(ParameterSpec(f"ga.{f.name}", value, text, integer_range=bounds))
-        else:
-            specs.append(ParameterSpec(f"ga.{f.name}", float(value), text, float_range=bounds))
+        value = value if isinstance(value, int) else float(value)
+        specs.append(ParameterSpec(f"ga.{f.name}", value, text, bounds))
     return specs
 
 
@@ -225,7 +230,7 @@ def fake_robot_specs() -> list[ParameterSpec]:
     start, so read-only."""
     specs = [
         ParameterSpec("rate", 50.0, "simulation and publishing rate, Hz", (1.0, 1000.0)),
-        ParameterSpec("substeps", 5, "integration substeps per tick", integer_range=(1, 100)),
+        ParameterSpec("substeps", 5, "integration substeps per tick", (1, 100)),
         ParameterSpec("marker_rate", 10.0, "robot marker rate, Hz", (0.1, 100.0)),
         ParameterSpec("frame_id", "map", "frame of odom, ee_pose and markers (the planning frame)"),
         ParameterSpec("child_frame_id", "base_link", "odom child frame (the platform at P)"),
@@ -317,14 +322,10 @@ def planner_settings(values: Mapping[str, Any]) -> PlannerSettings:
             f"handover_delay ({handover_delay} s) must exceed start_lead ({start_lead} s), so a "
             "handover plan never starts before the plan it replaces"
         )
-    return PlannerSettings(
+    return typed_settings(
+        PlannerSettings,
+        values,
         template=template,
-        frame_id=frame_id,
-        state_timeout=float(values["state_timeout"]),
-        handover_delay=handover_delay,
-        handover_retries=int(values["handover_retries"]),
-        start_lead=start_lead,
-        replan_on_obstacles=bool(values["replan_on_obstacles"]),
         static_obstacles=parse_polygons(str(values["static_obstacles"])),
     )
 
@@ -358,17 +359,20 @@ def fake_robot_settings(values: Mapping[str, Any]) -> FakeRobotSettings:
     for name in ("frame_id", "child_frame_id"):
         if not values[name]:
             raise SettingsError(f"{name} must not be empty")
-    return FakeRobotSettings(
-        robot=robot,
-        rate=float(values["rate"]),
-        substeps=int(values["substeps"]),
-        marker_rate=float(values["marker_rate"]),
-        frame_id=str(values["frame_id"]),
-        child_frame_id=str(values["child_frame_id"]),
-        start_tolerance=float(values["start_tolerance"]),
-        max_delivery_delay=float(values["max_delivery_delay"]),
-        initial_q=q0,
-    )
+    return typed_settings(FakeRobotSettings, values, robot=robot, initial_q=q0)
+
+
+def typed_settings(cls: type[T], values: Mapping[str, Any], **given: Any) -> T:
+    """The settings dataclass ``cls`` from flat parameter values: the ``given`` fields as
+    they are, every other field ``kind(values[name])`` with ``kind`` its annotated type
+    (float, int, str or bool)."""
+    kinds = get_type_hints(cls)
+    plain = {
+        f.name: kinds[f.name](values[f.name])
+        for f in dataclasses.fields(cls)
+        if f.name not in given
+    }
+    return cls(**given, **plain)
 
 
 def declare(node: Any, specs: Sequence[ParameterSpec]) -> dict[str, Any]:

@@ -37,12 +37,17 @@ def test_every_core_setting_is_a_described_parameter():
     for spec in planner_specs() + fake_robot_specs():
         descriptor = spec.descriptor()
         assert descriptor.description, spec.name
-        if spec.float_range:
-            lo, hi = spec.float_range
+        if spec.bounds:
+            lo, hi = spec.bounds
             assert lo <= spec.default <= hi, spec.name
-        if spec.integer_range:
-            lo, hi = spec.integer_range
-            assert lo <= spec.default <= hi, spec.name
+            # the range is of the parameter's type: integer for an integer default
+            integer = isinstance(spec.default, int)
+            ranges = (descriptor.integer_range, descriptor.floating_point_range)
+            assert [len(r) for r in ranges] == ([1, 0] if integer else [0, 1]), spec.name
+            (declared,) = ranges[0] if integer else ranges[1]
+            assert (declared.from_value, declared.to_value) == (lo, hi), spec.name
+        else:
+            assert not descriptor.integer_range and not descriptor.floating_point_range
 
 
 def test_planner_yaml_is_the_paper_mixed_scenario(config_dir, params_from_file):

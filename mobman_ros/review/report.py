@@ -7,38 +7,51 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-# (row key, header, format, scale): floats are printed as format(value * scale).
-PLAN_COLUMNS = (
-    ("request", "request", "d", 1),
-    ("source", "source", "s", 1),
-    ("start_s", "start_s", ".3f", 1),
-    ("planning_s", "planning_s", ".3f", 1),
-    ("generations", "generations", "d", 1),
-    ("evaluations", "evaluations", "d", 1),
-    ("plan", "plan", "s", 1),
-    ("stamp_s", "stamp_s", ".3f", 1),
-    ("torque", "torque", ".6g", 1),
-    ("torque_samples", "torque_samples", ".6g", 1),
-    ("manipulability", "manip", ".6g", 1),
-    ("manipulability_samples", "manip_samples", ".6g", 1),
-    ("w_mean", "w_mean", ".6g", 1),
-    ("cost", "cost", ".6g", 1),
-    ("outcome", "outcome", "s", 1),
+# How each row value is printed, by its key: (header, format, scale); floats are printed as
+# format(value * scale).
+COLUMNS = {
+    "request": ("request", "d", 1),
+    "source": ("source", "s", 1),
+    "start_s": ("start_s", ".3f", 1),
+    "planning_s": ("planning_s", ".3f", 1),
+    "generations": ("generations", "d", 1),
+    "evaluations": ("evaluations", "d", 1),
+    "plan": ("plan", "s", 1),
+    "stamp_s": ("stamp_s", ".3f", 1),
+    "torque": ("torque", ".6g", 1),
+    "torque_samples": ("torque_samples", ".6g", 1),
+    "manipulability": ("manip", ".6g", 1),
+    "manipulability_samples": ("manip_samples", ".6g", 1),
+    "w_mean": ("w_mean", ".6g", 1),
+    "cost": ("cost", ".6g", 1),
+    "outcome": ("outcome", "s", 1),
+    "duration_s": ("duration_s", ".3f", 1),
+    "preempted": ("preempted", "s", 1),
+    "samples": ("samples", "d", 1),
+    "ee_max_m": ("ee_max_mm", ".6g", 1000),
+    "ee_rms_m": ("ee_rms_mm", ".6g", 1000),
+    "diag_ee_max_m": ("diag_ee_max_mm", ".6g", 1000),
+    "diag_ee_rms_m": ("diag_ee_rms_mm", ".6g", 1000),
+    "slip_odom_m_s": ("slip_m_s", ".6g", 1),
+    "slip_asked_m_s": ("slip_asked_m_s", ".6g", 1),
+    "diag_slip_m_s": ("diag_slip_m_s", ".6g", 1),
+    "end": ("end", "s", 1),
+}
+
+
+def columns(keys: str) -> tuple[tuple[str, str, str, float], ...]:
+    """The (row key, header, format, scale) of each space-separated key, in order."""
+    return tuple((key, *COLUMNS[key]) for key in keys.split())
+
+
+# The two tables' columns, in order.
+PLAN_COLUMNS = columns(
+    "request source start_s planning_s generations evaluations plan stamp_s torque "
+    "torque_samples manipulability manipulability_samples w_mean cost outcome"
 )
-EXECUTION_COLUMNS = (
-    ("plan", "plan", "s", 1),
-    ("start_s", "start_s", ".3f", 1),
-    ("duration_s", "duration_s", ".3f", 1),
-    ("preempted", "preempted", "s", 1),
-    ("samples", "samples", "d", 1),
-    ("ee_max_m", "ee_max_mm", ".6g", 1000),
-    ("ee_rms_m", "ee_rms_mm", ".6g", 1000),
-    ("diag_ee_max_m", "diag_ee_max_mm", ".6g", 1000),
-    ("diag_ee_rms_m", "diag_ee_rms_mm", ".6g", 1000),
-    ("slip_odom_m_s", "slip_m_s", ".6g", 1),
-    ("slip_asked_m_s", "slip_asked_m_s", ".6g", 1),
-    ("diag_slip_m_s", "diag_slip_m_s", ".6g", 1),
-    ("end", "end", "s", 1),
+EXECUTION_COLUMNS = columns(
+    "plan start_s duration_s preempted samples ee_max_m ee_rms_m diag_ee_max_m diag_ee_rms_m "
+    "slip_odom_m_s slip_asked_m_s diag_slip_m_s end"
 )
 COLUMN_NOTES = (
     "Times in s from the bag's first message. start_s: when planning began; plan: the "

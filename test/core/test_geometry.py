@@ -43,13 +43,6 @@ def signed_area(poly):
         pytest.param((0, 0), (1, 0), (1, 0), (2, 0), True, id="collinear-touching-end-to-end"),
         pytest.param((0, 0), (1, 0), (2, 0), (1.5, 0), False, id="collinear-disjoint"),
         pytest.param((0, 0), (1, 1), (0, 1), (1, 2), False, id="parallel-disjoint"),
-        pytest.param((0, 0), (2, 1), (1, 0.5), (1, 0.5), True, id="point-on-segment"),
-        pytest.param((0, 0), (2, 1), (1, 0.6), (1, 0.6), False, id="point-off-segment"),
-        pytest.param((0, 0), (2, 1), (4, 2), (4, 2), False, id="point-on-line-beyond-end"),
-        pytest.param((0, 0), (2, 1), (2, 1), (2, 1), True, id="point-at-endpoint"),
-        pytest.param((1, 2), (1, 2), (1, 2), (1, 2), True, id="same-points"),
-        pytest.param((1, 2), (1, 2), (1, 2.5), (1, 2.5), False, id="distinct-points"),
-        pytest.param((0, 0), (0, 0), (0, 0), (0, 0), True, id="points-at-origin"),
     ],
 )
 def test_segments_intersect_cases(p1, p2, q1, q2, expected):
@@ -57,6 +50,24 @@ def test_segments_intersect_cases(p1, p2, q1, q2, expected):
     # The answer does not depend on which segment is first or how each is oriented.
     assert bool(segments_intersect(q1, q2, p1, p2)) is expected
     assert bool(segments_intersect(p2, p1, q2, q1)) is expected
+
+
+@pytest.mark.parametrize(
+    ("p1", "p2", "point", "expected"),
+    [
+        pytest.param((0, 0), (2, 1), (1, 0.5), True, id="point-on-segment"),
+        pytest.param((0, 0), (2, 1), (1, 0.6), False, id="point-off-segment"),
+        pytest.param((0, 0), (2, 1), (4, 2), False, id="point-on-line-beyond-end"),
+        pytest.param((0, 0), (2, 1), (2, 1), True, id="point-at-endpoint"),
+        pytest.param((1, 2), (1, 2), (1, 2), True, id="same-points"),
+        pytest.param((1, 2), (1, 2), (1, 2.5), False, id="distinct-points"),
+        pytest.param((0, 0), (0, 0), (0, 0), True, id="points-at-origin"),
+    ],
+)
+def test_a_segment_of_zero_length_meets_another_where_its_point_lies_on_it(p1, p2, point, expected):
+    assert bool(segments_intersect(p1, p2, point, point)) is expected
+    assert bool(segments_intersect(point, point, p1, p2)) is expected
+    assert bool(segments_intersect(p2, p1, point, point)) is expected
 
 
 def test_inexact_touching_counts():

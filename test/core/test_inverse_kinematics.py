@@ -23,14 +23,8 @@ from mobman_ros.core.inverse_kinematics import (
 )
 from mobman_ros.core.kinematics import arm_height, arm_reach, forward_kinematics
 from mobman_ros.core.robot import RobotParams
-
-ROBOT = RobotParams()
-UNEQUAL = RobotParams(upper_arm_length=1.2, forearm_length=0.8, column_length=0.9)
-STEP = 1e-6  # s, central-difference step
-
-
-def central(f, t: np.ndarray) -> np.ndarray:
-    return (f(t + STEP) - f(t - STEP)) / (2 * STEP)
+from support.differences import STEP, central
+from support.robots import ROBOT, UNEQUAL, each_robot
 
 
 def wrap(angle):
@@ -54,7 +48,7 @@ def reachable_configurations(robot: RobotParams, rng: np.random.Generator, n: in
     return q[arm_reach(robot, q[:, 4], q[:, 5]) >= 0.1]
 
 
-@pytest.mark.parametrize("robot", [ROBOT, UNEQUAL], ids=["default", "unequal-links"])
+@each_robot
 def test_start_configuration_round_trips_through_forward_kinematics(robot):
     q = reachable_configurations(robot, np.random.default_rng(0), 300)
     assert len(q) > 150
@@ -66,7 +60,7 @@ def test_start_configuration_round_trips_through_forward_kinematics(robot):
         np.testing.assert_allclose(q0, row, atol=1e-9)  # the unique solution on that branch
 
 
-@pytest.mark.parametrize("robot", [ROBOT, UNEQUAL], ids=["default", "unequal-links"])
+@each_robot
 def test_start_configuration_other_elbow_is_the_mirrored_triangle(robot):
     # The other branch reflects the arm across the shoulder-tip line: theta6' = -theta6,
     # theta5' = theta5 + 2 beta, beta = atan2(l6 sin theta6, l5 + l6 cos theta6) (= theta6 for

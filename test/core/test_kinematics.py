@@ -21,10 +21,7 @@ from mobman_ros.core.kinematics import (
     manipulability_of,
 )
 from mobman_ros.core.robot import RobotParams
-
-ROBOT = RobotParams()
-# A robot with unequal links, so no formula can lean on l5 == l6.
-UNEQUAL = RobotParams(upper_arm_length=1.3, forearm_length=0.7, column_length=0.8)
+from support.robots import ROBOT, UNEQUAL, each_robot
 
 
 def random_configurations(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -88,7 +85,7 @@ def test_forward_kinematics_broadcasts_over_leading_axes():
 # ------------------------------------------------------------------ Jacobian
 
 
-@pytest.mark.parametrize("robot", [ROBOT, UNEQUAL], ids=["default", "unequal-links"])
+@each_robot
 def test_arm_jacobian_matches_central_differences_in_the_platform_frame(robot):
     rng = np.random.default_rng(2)
     q = random_configurations(rng, 40)
@@ -123,7 +120,7 @@ def test_arm_jacobian_hand_value_straight_horizontal_arm():
 # ------------------------------------------------------------------ manipulability
 
 
-@pytest.mark.parametrize("robot", [ROBOT, UNEQUAL], ids=["default", "unequal-links"])
+@each_robot
 def test_manipulability_closed_form_is_yoshikawa_measure(robot):
     rng = np.random.default_rng(4)
     q = random_configurations(rng, 60)
@@ -201,7 +198,7 @@ def smooth_trajectory(rng: np.random.Generator):
     return motion
 
 
-@pytest.mark.parametrize("robot", [ROBOT, UNEQUAL], ids=["default", "unequal-links"])
+@each_robot
 def test_ee_velocity_matches_central_differences_of_fk(robot):
     motion = smooth_trajectory(np.random.default_rng(5))
     step = 1e-5

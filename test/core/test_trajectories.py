@@ -23,13 +23,7 @@ from mobman_ros.core.trajectories import (
     rest_to_rest,
     spline_slope_operator,
 )
-
-STEP = 1e-6  # s, central-difference step
-
-
-def central(f, t: np.ndarray) -> np.ndarray:
-    """Central difference of f in time; f maps times (S,) to arrays indexed by those times."""
-    return (f(t + STEP) - f(t - STEP)) / (2 * STEP)
+from support.differences import central
 
 
 def assert_rates(profile, t: np.ndarray, atol: float = 1e-6, rtol: float = 1e-6) -> None:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import shutil
 import threading
 import time
-import warnings
 from collections import Counter
 from datetime import datetime
 from pathlib import Path
@@ -41,10 +40,7 @@ from mobman_ros.recording.offered_qos import (
 )
 from mobman_ros.recording.recovery import iter_recovered_messages, recover_bag
 from mobman_ros.recording.spooled_writer import SpooledBagWriter
-
-with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecation at import
-    warnings.simplefilter("ignore", DeprecationWarning)
-    from mcap_ros2.reader import read_ros2_messages
+from support.bags import read_ros2_messages
 
 QOS_FIELDS = {
     "history",

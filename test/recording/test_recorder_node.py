@@ -12,7 +12,6 @@ import signal
 import subprocess
 import sys
 import time
-import warnings
 from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -21,7 +20,6 @@ import pytest
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from mcap.reader import make_reader
 from nav_msgs.msg import Path as PathMsg
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -44,12 +42,8 @@ from mobman_ros.nodes.recorder_node import (
 )
 from mobman_ros.recording.offered_qos import DURATION_INFINITE_NS, OfferedQos
 from mobman_ros.recording.recovery import iter_recovered_messages, recover_bag
+from support.bags import mcap_summary, read_ros2_messages
 from support.processes import clean_fastdds_shm
-
-with warnings.catch_warnings():  # mcap_ros2.reader warns about its own deprecation at import
-    warnings.simplefilter("ignore", DeprecationWarning)
-    from mcap_ros2.reader import read_ros2_messages
-
 
 TIMEOUT_S = 30.0  # discovery alone can take seconds on a loaded machine
 LATCHED = QoSProfile(
@@ -242,8 +236,7 @@ def test_sigint_finishes_a_bag_with_every_message_and_the_latched_path(
         if m.channel.topic == "/joint_states"
     ]
     assert positions == [float(i) for i in range(30)]
-    with open(mcap_file, "rb") as stream:
-        summary = make_reader(stream).get_summary()  # only a finished file has one
+    summary = mcap_summary(mcap_file)  # only a finished file has one
     assert summary is not None and summary.statistics.message_count == 41
     qos = {
         c.topic: yaml.safe_load(c.metadata["offered_qos_profiles"])[0]
@@ -271,8 +264,7 @@ def test_sigterm_finishes_the_bag_when_sigint_is_ignored(publisher_node, start_r
     with AnyReader([bag]) as reader:
         assert {c.topic: c.msgcount for c in reader.connections} == {"/joint_states": 12}
     (mcap_file,) = bag.glob("*.mcap")
-    with open(mcap_file, "rb") as stream:
-        assert make_reader(stream).get_summary() is not None
+    assert mcap_summary(mcap_file) is not None
     assert "bag finished" in recorder.log()
 
 

@@ -13,8 +13,6 @@ import importlib.util
 import os
 import re
 import runpy
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
@@ -22,6 +20,8 @@ from typing import Any
 
 import pytest
 import setuptools
+
+from support.child_python import ros_modules_loaded_by, run_python
 
 # The message/service packages mobman_ros declares for its nodes; package.xml must name them
 # all, and any other ROS package the source imports.
@@ -223,21 +223,7 @@ def test_importing_the_core_loads_no_ros_module(repo_root: Path) -> None:
         for p in python_files(core)
     ]
     assert "mobman_ros.core" in modules
-    probe = (
-        "import importlib, sys\n"
-        f"for m in {modules!r}: importlib.import_module(m)\n"
-        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
-        " or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))\n"
-    )
-    result = subprocess.run(
-        [sys.executable, "-c", probe],
-        cwd=repo_root,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "[]"
+    assert ros_modules_loaded_by(modules, repo_root) == []
 
 
 # --- CI entry and README ----------------------------------------------------------------------
@@ -291,10 +277,7 @@ def test_a_second_test_process_never_gets_a_domain_this_one_holds(
         f"c._domain_base, c._domain_next = {held[0] - 1}, 0\n"
         "print(*[c._next_domain_id() for _ in range(20)], *c.LEASED_DOMAINS[:1])\n"
     )
-    result = subprocess.run(
-        [sys.executable, "-c", child], capture_output=True, text=True, timeout=60, check=True
-    )
-    theirs = [int(d) for d in result.stdout.split()]
+    theirs = [int(d) for d in run_python(child, timeout=60).split()]
     ours = {*held, int(os.environ["ROS_DOMAIN_ID"])}
     assert len(theirs) == 21 and not set(theirs) & ours, (theirs, ours)
 
@@ -320,9 +303,5 @@ def test_child_ros_process_gets_the_domain_and_log_dir(
         "node.destroy_node()\n"
         "rclpy.try_shutdown()\n"
     )
-    result = subprocess.run(
-        [sys.executable, "-c", probe], env=ros_env, capture_output=True, text=True, timeout=60
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == ros_env["ROS_DOMAIN_ID"]
+    assert run_python(probe, env=ros_env, timeout=60).strip() == ros_env["ROS_DOMAIN_ID"]
     assert list(tmp_path.glob("*.log")), "rclpy wrote no log file into ROS_LOG_DIR"

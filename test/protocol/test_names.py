@@ -6,13 +6,12 @@ ROS-free: no graph, no rclpy (the protocol package must import without it).
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from mobman_ros.protocol import names as sn
+from support.child_python import ros_modules_loaded_by
 
 
 @pytest.mark.parametrize(
@@ -63,17 +62,8 @@ def test_hardware_id_and_node_predicates() -> None:
 
 
 def test_the_protocol_imports_no_ros(repo_root: Path) -> None:
-    probe = (
-        "import sys, mobman_ros.protocol.names, mobman_ros.protocol.keys\n"
-        "import mobman_ros.protocol.levels, mobman_ros.protocol.records\n"
-        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'"
-        " or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))\n"
-    )
-    result = subprocess.run(
-        [sys.executable, "-c", probe], cwd=repo_root, capture_output=True, text=True, timeout=120
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "[]"
+    protocol = [f"mobman_ros.protocol.{m}" for m in ("names", "keys", "levels", "records")]
+    assert ros_modules_loaded_by(protocol, repo_root) == []
 
 
 # A status name spelled as a string literal: "mobman_planner: planning",

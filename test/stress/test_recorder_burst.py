@@ -20,7 +20,6 @@ import signal
 import time
 from pathlib import Path
 
-import pytest
 import rclpy
 import yaml
 from mcap.reader import make_reader
@@ -30,6 +29,7 @@ from std_msgs.msg import Header
 
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.recording.recovery import iter_recovered_messages
+from support.hardening import short_and_full
 
 TOPIC = "/burst"
 MAX_LOSS_S = 1.0
@@ -189,25 +189,15 @@ def run_kills(trials, start_node, clean_shm, figures, tmp_path, name) -> None:
         assert r["lost_older_than_max_loss"] == 0, r
 
 
-@pytest.mark.integration
-def test_a_burst_of_2000_is_recorded_whole(start_node, figures, tmp_path):
-    run_burst(2000, start_node, figures, tmp_path, "recorder_burst_fast")
+@short_and_full(
+    ("count", "name"), (2000, "recorder_burst_fast"), (10_000, "recorder_burst"), ("2000", "10000")
+)
+def test_a_burst_is_recorded_whole(count, name, start_node, figures, tmp_path):
+    run_burst(count, start_node, figures, tmp_path, name)
 
 
-@pytest.mark.stress
-def test_a_burst_of_10000_is_recorded_whole(start_node, figures, tmp_path):
-    run_burst(10_000, start_node, figures, tmp_path, "recorder_burst")
-
-
-@pytest.mark.integration
-def test_a_recorder_killed_at_a_random_moment_loses_at_most_max_loss_s(
-    start_node, clean_shm, figures, tmp_path
-):
-    run_kills(1, start_node, clean_shm, figures, tmp_path, "recorder_kill_fast")
-
-
-@pytest.mark.stress
+@short_and_full(("kills", "name"), (1, "recorder_kill_fast"), (6, "recorder_kill"))
 def test_a_recorder_killed_at_random_moments_loses_at_most_max_loss_s(
-    start_node, clean_shm, figures, tmp_path
+    kills, name, start_node, clean_shm, figures, tmp_path
 ):
-    run_kills(6, start_node, clean_shm, figures, tmp_path, "recorder_kill")
+    run_kills(kills, start_node, clean_shm, figures, tmp_path, name)

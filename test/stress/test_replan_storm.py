@@ -21,7 +21,6 @@ import threading
 import time
 
 import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -32,6 +31,7 @@ from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.robot import ARM_JOINT_NAMES, RobotParams
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.protocol import names as sn
+from support.hardening import short_and_full
 from support.probe import LATCHED_IN
 
 NODE = sn.PLANNER_NODE
@@ -189,15 +189,10 @@ def run_storm(seconds, start_node, probe_for, figures, config_dir, name) -> None
     assert rss_after - rss_before < RSS_BOUND_MB
 
 
-@pytest.mark.integration
-def test_a_two_second_storm_keeps_the_node_answering_and_publishes_only_the_latest(
-    start_node, probe_for, figures, config_dir
+@short_and_full(
+    ("seconds", "name"), (2.0, "replan_storm_fast"), (10.0, "replan_storm"), ("2s", "10s")
+)
+def test_a_storm_keeps_the_node_answering_and_publishes_only_the_latest(
+    seconds, name, start_node, probe_for, figures, config_dir
 ):
-    run_storm(2.0, start_node, probe_for, figures, config_dir, "replan_storm_fast")
-
-
-@pytest.mark.stress
-def test_a_ten_second_storm_keeps_the_node_answering_and_publishes_only_the_latest(
-    start_node, probe_for, figures, config_dir
-):
-    run_storm(10.0, start_node, probe_for, figures, config_dir, "replan_storm")
+    run_storm(seconds, start_node, probe_for, figures, config_dir, name)

@@ -103,8 +103,8 @@ def run_cmaes(
         raise SettingsError(f"CMA-ES population must be an integer >= 2, got {population!r}")
     if not (isinstance(sigma, (int, float)) and 0.0 < sigma <= 1.0):
         raise SettingsError(f"CMA-ES sigma must be in (0, 1] (box units), got {sigma!r}")
-    run = SearchRun(objective, penalty_fraction, **options)
-    lower, upper = run.lower, run.upper
+    search = SearchRun(objective, penalty_fraction, **options)
+    lower, upper = search.lower, search.upper
     span = upper - lower
     rng = np.random.default_rng(seed)
     lam = population or 4 + int(3 * math.log(lower.size))
@@ -117,18 +117,18 @@ def run_cmaes(
         x = np.concatenate([p[0] for p in pending])
         evaluation = joined([p[1] for p in pending])
         pending.clear()
-        run.archive.add(x, evaluation)
-        run.record(evaluation)
+        search.archive.add(x, evaluation)
+        search.record(evaluation)
 
     strategy: _Strategy | None = None  # None: the next batch scouts for a new run's mean
-    while run.evaluations < evaluations and not run.stop_requested():
-        left = evaluations - run.evaluations
+    while search.evaluations < evaluations and not search.stop_requested():
+        left = evaluations - search.evaluations
         if strategy is None:
             z = rng.random((min(scout, left), lower.size))
         else:
             z = strategy.ask(rng)[:left]
         x = np.clip(lower + span * reflect(z), lower, upper)
-        evaluation = run.evaluate(x)
+        evaluation = search.evaluate(x)
         pending.append((x, evaluation))
         if sum(len(p[0]) for p in pending) >= record_every:
             flush()
@@ -144,7 +144,7 @@ def run_cmaes(
         if strategy.done():  # IPOP: the next run has twice the population
             strategy, lam = None, 2 * strategy.lam
     flush()
-    return run.result()
+    return search.result()
 
 
 __all__ = ["reflect", "run_cmaes"]

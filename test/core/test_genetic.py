@@ -17,7 +17,7 @@ from mobman_ros.core.optimizers import (
     run_seeded_cmaes,
     stochastic_remainder_selection,
 )
-from mobman_ros.core.optimizers.base import CandidateArchive
+from mobman_ros.core.optimizers.base import CandidateArchive, SearchRun, joined
 from mobman_ros.core.optimizers.genetic import (
     decode,
     encode,
@@ -267,6 +267,29 @@ def test_penalised_cost_and_archive_ranking():
     ranked = archive.ranked()
     assert [c.cost for c in ranked] == [1.0, 0.5, 3.0]
     assert [c.torque_ok for c in ranked] == [True, False, True]
+
+
+def test_a_search_run_counts_records_announces_and_stops():
+    objective = ShiftedQuadratic()
+    announced, answers = [], iter([False, True])
+    search = SearchRun(
+        objective, 0.05, on_generation=announced.append, should_stop=lambda: next(answers), keep=2
+    )
+    assert not search.stop_requested()
+    x = np.array([OPTIMUM, OPTIMUM + 1.0, np.full(4, 4.5)])  # the last is invalid (x0 > 4)
+    evaluation = search.evaluate(x)
+    assert search.evaluations == 3 and evaluation.cost.shape == (3,)
+    search.archive.add(x, evaluation)
+    record = search.record(evaluation)
+    assert announced == [record] and record.generation == 0 and record.valid_count == 2
+    assert record.best_cost == 0.0 and record.evaluations == 3
+    search.record(joined([evaluation, evaluation]), announce=False)
+    assert len(search.history) == 2 and announced == [record]
+    assert search.history[1].valid_count == 4
+    assert search.stop_requested() and search.cancelled
+    result = search.result()
+    assert result.cancelled and result.evaluations == 3 and len(result.candidates) == 2
+    assert result.best.cost == 0.0 and result.history == search.history
 
 
 # --- the GA -----------------------------------------------------------------------------

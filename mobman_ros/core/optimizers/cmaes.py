@@ -192,15 +192,15 @@ def run_seeded_cmaes(
     settings = GeneticSettings() if settings is None else settings
     if not isinstance(settings, GeneticSettings):
         raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
-    run = SearchRun(objective, settings.penalty_fraction, **options)
-    lower, upper = run.lower, run.upper
+    search = SearchRun(objective, settings.penalty_fraction, **options)
+    lower, upper = search.lower, search.upper
     span = np.where(upper > lower, upper - lower, 1.0)
     seeds = [] if initial is None else [np.asarray(s, dtype=float) for s in initial]
     budget = settings.population_size * settings.generations
     rng = np.random.default_rng(settings.seed)
     runs, found = 0, False
     pending = []  # batches not yet in the history
-    while run.evaluations < budget and not run.cancelled:
+    while search.evaluations < budget and not search.cancelled:
         if runs < len(seeds):
             mean = np.clip((seeds[runs] - lower) / span, 0.0, 1.0)
         else:
@@ -209,16 +209,16 @@ def run_seeded_cmaes(
         share = budget * runs / (len(seeds) + 1)  # a seed run's end while nothing is feasible
         strategy = CmaStrategy(mean, SIGMA, POPULATION)
         length = run_generations(lower.size)
-        while run.evaluations < budget and not run.stop_requested():
-            z = strategy.ask(rng)[: budget - run.evaluations]
+        while search.evaluations < budget and not search.stop_requested():
+            z = strategy.ask(rng)[: budget - search.evaluations]
             x = np.clip(lower + span * reflect(z), lower, upper)
-            evaluation = run.evaluate(x)
-            run.archive.add(x, evaluation)
+            evaluation = search.evaluate(x)
+            search.archive.add(x, evaluation)
             found = found or bool(usable(evaluation).any())
             pending.append(evaluation)
-            done = run.evaluations
-            if done >= (len(run.history) + 1) * settings.population_size or done >= budget:
-                run.record(joined(pending))
+            done = search.evaluations
+            if done >= (len(search.history) + 1) * settings.population_size or done >= budget:
+                search.record(joined(pending))
                 pending = []
             if len(x) < strategy.lam:
                 break
@@ -228,8 +228,8 @@ def run_seeded_cmaes(
             if not found and runs <= len(seeds) and done >= share:
                 break
     if pending:  # cancelled between records
-        run.record(joined(pending), announce=False)
-    return run.result()
+        search.record(joined(pending), announce=False)
+    return search.result()
 
 
 __all__ = [

@@ -327,8 +327,8 @@ def run_genetic(
     settings = GeneticSettings() if settings is None else settings
     if not isinstance(settings, GeneticSettings):
         raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
-    run = SearchRun(objective, settings.penalty_fraction, **options)
-    lower, upper = run.lower, run.upper
+    search = SearchRun(objective, settings.penalty_fraction, **options)
+    lower, upper = search.lower, search.upper
     rng = np.random.default_rng(settings.seed)
     n, bits = settings.population_size, settings.bits_per_parameter
     genomes = rng.integers(0, 2, size=(n, lower.size * bits), dtype=np.uint8)
@@ -336,15 +336,15 @@ def run_genetic(
         seeded = encode(np.asarray(initial, dtype=float)[:n], lower, upper, bits)
         genomes[: len(seeded)] = seeded
     for generation in range(settings.generations):
-        if run.stop_requested():
+        if search.stop_requested():
             break
         x = decode(genomes, lower, upper, bits)
-        evaluation = run.evaluate(x)
-        run.archive.add(x, evaluation)
-        run.record(evaluation)
+        evaluation = search.evaluate(x)
+        search.archive.add(x, evaluation)
+        search.record(evaluation)
         if generation + 1 < settings.generations:
             genomes = next_population(genomes, evaluation, settings, rng)
-    return run.result()
+    return search.result()
 
 
 __all__ = [

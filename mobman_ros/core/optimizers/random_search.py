@@ -35,17 +35,17 @@ def run_random_search(
         (("evaluations", evaluations, 1), ("batch_size", batch_size, 1), ("seed", seed, 0)),
         penalty_fraction,
     )
-    run = SearchRun(objective, penalty_fraction, **options)
-    lower, upper = run.lower, run.upper
+    search = SearchRun(objective, penalty_fraction, **options)
+    lower, upper = search.lower, search.upper
     rng = np.random.default_rng(seed)
-    while run.evaluations < evaluations and not run.stop_requested():
-        count = min(batch_size, evaluations - run.evaluations)
+    while search.evaluations < evaluations and not search.stop_requested():
+        count = min(batch_size, evaluations - search.evaluations)
         x = lower + (upper - lower) * rng.random((count, lower.size))
         x = np.clip(x, lower, upper)
-        evaluation = run.evaluate(x)
-        run.archive.add(x, evaluation)
-        run.record(evaluation)
-    return run.result()
+        evaluation = search.evaluate(x)
+        search.archive.add(x, evaluation)
+        search.record(evaluation)
+    return search.result()
 
 
 __all__ = ["run_random_search"]

@@ -13,6 +13,7 @@ from rclpy.node import Node
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.qos import LATCHED
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.execution import ExecutionState, execution_state
 from mobman_ros.protocol.keys import KEY_OUTCOME
 from mobman_ros.protocol.levels import Level
 from mobman_ros.protocol.records import Outcome
@@ -89,9 +90,9 @@ class DemoDriver(Node):
             self.state.progress = f"plan {values['plan']} published ({values.get('start')})"
 
     def _on_robot(self, message: str, values: dict[str, str]) -> None:
-        self.state.robot_state = values.get("state", "")
+        self.state.robot_state = execution_state(values) or ""
         plan = values.get("plan", "")
-        if self.state.robot_state == "executing" and plan:
+        if self.state.robot_state == ExecutionState.EXECUTING and plan:
             self.state.robot_plan = plan
             elapsed = float(values.get("elapsed_s", values.get("joined_at_s", 0.0)) or 0.0)
             self.state.executing_since[plan] = elapsed
@@ -99,6 +100,10 @@ class DemoDriver(Node):
             self.state.progress = f"executing plan {plan}: t = {elapsed:.1f} s" + (
                 f", end-effector error {float(error) * 1e3:.2f} mm" if error else ""
             )
-        elif self.state.robot_state == "done" and plan and plan not in self.state.done_plans:
+        elif (
+            self.state.robot_state == ExecutionState.DONE
+            and plan
+            and plan not in self.state.done_plans
+        ):
             self.state.done_plans.append(plan)
             self.state.progress = f"done plan {plan}"

@@ -40,6 +40,7 @@ from mobman_ros.nodes.conversions import (
     wrap_angle,
 )
 from mobman_ros.nodes.executable_plan import ExecutablePlan
+from mobman_ros.protocol.execution import ExecutionState, ExecutionStatus
 from mobman_ros.protocol.levels import Level
 
 NS = 1_000_000_000
@@ -105,16 +106,6 @@ class Tracking:
         }
 
 
-@dataclass
-class Event:
-    """Something the node reports: level (OK, WARN, ERROR), state, message, values."""
-
-    level: Level
-    state: str
-    message: str
-    values: dict = field(default_factory=dict)
-
-
 class PlanFollower:
     """The fake robot: state, queued plans, the executing plan and its tracking."""
 
@@ -139,7 +130,7 @@ class PlanFollower:
         self.queue: list[ExecutablePlan] = []
         self.tracking = Tracking()
         self.time_ns = time_ns
-        self.events: list[Event] = []
+        self.events: list[ExecutionStatus] = []
         self.last_plan: str = ""
         self.last_was_stop = False
         self._history: list[ExecutablePlan] = []  # the last plans run (for their shifts)
@@ -178,7 +169,11 @@ class PlanFollower:
         if dropped:
             message += f"; replaces queued plan(s) {', '.join(dropped)}"
         values = {"plan": plan.name, "late_s": max(late, 0) / NS, "shift_s": plan.shift_ns / NS}
-        self.events.append(Event(Level.WARN if shifted else Level.OK, "queued", message, values))
+        self.events.append(
+            ExecutionStatus(
+                Level.WARN if shifted else Level.OK, ExecutionState.QUEUED, message, values
+            )
+        )
 
     def _at_rest(self, time_ns: int) -> bool:
         """Whether the robot is at rest at ``time_ns``: no plan running then or before."""
@@ -223,13 +218,15 @@ class PlanFollower:
                     "joined under way unless the robot is in its state at that time"
                 )
             refused = f"refused plan {plan.name}: {why}"
-            self.events.append(Event(Level.ERROR, "refused", refused, {"plan": plan.name}))
+            self.events.append(
+                ExecutionStatus(Level.ERROR, ExecutionState.REFUSED, refused, {"plan": plan.name})
+            )
             return
         if self.current is not None:
             self.events.append(
-                Event(
+                ExecutionStatus(
                     Level.WARN,
-                    "preempted",
+                    ExecutionState.PREEMPTED,
                     f"preempted plan {self.current.name} by plan {plan.name}",
                     {"plan": self.current.name, "by": plan.name, **self.tracking.values()},
                 )
@@ -248,7 +245,11 @@ class PlanFollower:
         if plan.stop:
             self.events.append(self._stopping_event(plan, values))
         else:
-            self.events.append(Event(Level.OK, "executing", f"executing plan {plan.name}", values))
+            self.events.append(
+                ExecutionStatus(
+                    Level.OK, ExecutionState.EXECUTING, f"executing plan {plan.name}", values
+                )
+            )
 
     def mark_stop(self, stamp_ns: int) -> None:
         """The plan of ``stamp_ns`` is a stop plan (its announcement may come after it)."""
@@ -259,15 +260,15 @@ class PlanFollower:
                     self.last_was_stop = True
                     self.events.append(self._stopping_event(plan, {"plan": plan.name}))
 
-    def _stopping_event(self, plan: ExecutablePlan, values: dict) -> Event:
+    def _stopping_event(self, plan: ExecutablePlan, values: dict) -> ExecutionStatus:
         elapsed = (self.time_ns - plan.start_ns) / NS
         rest = plan.reference_q(plan.duration)
         where = {}
         if rest is not None:
             where = {"rest_x": float(rest[0][0]), "rest_y": float(rest[0][1])}
-        return Event(
+        return ExecutionStatus(
             Level.WARN,
-            "stopping",
+            ExecutionState.STOPPING,
             f"stopping: plan {plan.name}, at rest in {max(plan.duration - elapsed, 0.0):.3f} s",
             {**values, **where},
         )
@@ -317,14 +318,14 @@ class PlanFollower:
             state.arm_rates, state.wheel_rates, state.twist = np.zeros(3), np.zeros(2), np.zeros(2)
             state.effort = self._holding_torques()
 
-    def _finished_event(self, plan: ExecutablePlan) -> Event:
+    def _finished_event(self, plan: ExecutablePlan) -> ExecutionStatus:
         values = {"plan": plan.name, **self.tracking.values()}
         if not plan.stop:
-            return Event(Level.OK, "done", f"done plan {plan.name}", values)
+            return ExecutionStatus(Level.OK, ExecutionState.DONE, f"done plan {plan.name}", values)
         x, y, heading = (float(v) for v in self.state.pose)
-        return Event(
+        return ExecutionStatus(
             Level.OK,
-            "stopped",
+            ExecutionState.STOPPED,
             f"stopped: plan {plan.name}, at rest at x={x:.3f} y={y:.3f} heading={heading:.4f}",
             {**values, "x": x, "y": y, "heading": heading},
         )
@@ -349,14 +350,14 @@ class PlanFollower:
         q = self.state.q
         return actuator_torques(self.robot, q, np.zeros(6), np.zeros(6))
 
-    def status(self) -> Event:
+    def status(self) -> ExecutionStatus:
         """The current state as an event (for the periodic diagnostic)."""
         if self.current is not None:
             elapsed = (self.time_ns - self.current.start_ns) / NS
             stopping = self.current.stop
-            return Event(
+            return ExecutionStatus(
                 Level.OK,
-                "stopping" if stopping else "executing",
+                ExecutionState.STOPPING if stopping else ExecutionState.EXECUTING,
                 f"{'stopping: plan' if stopping else 'executing plan'} {self.current.name}",
                 {"plan": self.current.name, "elapsed_s": elapsed, **self.tracking.values()},
             )
@@ -366,5 +367,7 @@ class PlanFollower:
         if self.last_was_stop and not self.queue:
             x, y, heading = (float(v) for v in self.state.pose)
             values.update(x=x, y=y, heading=heading)
-            return Event(Level.OK, "stopped", f"stopped at x={x:.3f} y={y:.3f}", values)
-        return Event(Level.OK, "idle", "idle", values)
+            return ExecutionStatus(
+                Level.OK, ExecutionState.STOPPED, f"stopped at x={x:.3f} y={y:.3f}", values
+            )
+        return ExecutionStatus(Level.OK, ExecutionState.IDLE, "idle", values)

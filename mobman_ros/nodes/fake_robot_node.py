@@ -30,11 +30,12 @@ from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.executable_plan import ExecutablePlan
-from mobman_ros.nodes.execution import Event, PlanFollower
+from mobman_ros.nodes.execution import PlanFollower
 from mobman_ros.nodes.lifecycle import run_node
 from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
 from mobman_ros.nodes.qos import EVENTS, LATCHED, LATCHED_IN, STATE
 from mobman_ros.protocol import names as sn
+from mobman_ros.protocol.execution import ExecutionState, ExecutionStatus
 from mobman_ros.protocol.levels import Level
 
 NODE_NAME = sn.FAKE_ROBOT_NODE
@@ -126,11 +127,15 @@ class FakeRobotNode(Node):
         except PlanningInputError as exc:
             if kind in ("arm", "wheels"):
                 refused = f"refused plan {name}: {exc}"
-                self._emit(Event(Level.ERROR, "refused", refused, {"plan": name}))
+                self._emit(
+                    ExecutionStatus(Level.ERROR, ExecutionState.REFUSED, refused, {"plan": name})
+                )
                 self._parts.setdefault(stamp, {})["refused"] = True
             else:
                 ignored = f"plan {name}: {kind} ignored: {exc}"
-                self._emit(Event(Level.WARN, "reference", ignored, {"plan": name}))
+                self._emit(
+                    ExecutionStatus(Level.WARN, ExecutionState.REFERENCE, ignored, {"plan": name})
+                )
             return
         parts = self._parts.setdefault(stamp, {})
         parts[kind] = value
@@ -151,7 +156,9 @@ class FakeRobotNode(Node):
                 self._follower.offer(plan, self._now_ns())
             except PlanningInputError as exc:
                 refused = f"refused plan {name}: {exc}"
-                self._emit(Event(Level.ERROR, "refused", refused, {"plan": name}))
+                self._emit(
+                    ExecutionStatus(Level.ERROR, ExecutionState.REFUSED, refused, {"plan": name})
+                )
             self._flush_events()
         for old in list(self._parts)[:-KEEP_STAMPS]:  # the first received go first
             del self._parts[old]
@@ -197,8 +204,8 @@ class FakeRobotNode(Node):
         for event in events:
             self._emit(event)
 
-    def _emit(self, event: Event) -> None:
-        values = {"state": event.state, **event.values}
+    def _emit(self, event: ExecutionStatus) -> None:
+        values = event.to_values()
         publish_status(
             self._diag_pub,
             self._now_ns(),
@@ -208,8 +215,10 @@ class FakeRobotNode(Node):
             values,
             self._fqn,
         )
-        periodic = "elapsed_s" in values or (event.state == "stopped" and "plan" not in values)
-        if event.state != "idle" and not periodic:
+        periodic = "elapsed_s" in values or (
+            event.state is ExecutionState.STOPPED and not event.plan
+        )
+        if event.state is not ExecutionState.IDLE and not periodic:
             figures = ", ".join(
                 f"{k} {v:.4g}" for k, v in event.values.items() if isinstance(v, float)
             )

@@ -1,7 +1,8 @@
-"""The value keys of the nodes' statuses and the fake robot's execution states (ROS-free).
+"""The value keys of the nodes' statuses (ROS-free).
 
 Values travel as ``KeyValue`` text (msg_docs/planner_node.md, msg_docs/fake_robot_node.md);
-the records in :mod:`mobman_ros.protocol.records` read and write the planner's.
+the records in :mod:`mobman_ros.protocol.records` read and write the planner's, those in
+:mod:`mobman_ros.protocol.execution` the fake robot's (with its states).
 """
 
 from __future__ import annotations
@@ -41,15 +42,3 @@ KEY_STATE = "state"
 KEY_EE_MAX = "ee_error_max_m"
 KEY_EE_RMS = "ee_error_rms_m"
 KEY_SLIP = "slip_max_m_s"
-ROBOT_STATES = (
-    "queued",
-    "executing",
-    "done",
-    "preempted",
-    "refused",
-    "idle",
-    "reference",
-    "stopping",
-    "stopped",  # a stop plan (msg_docs/safety.md): executing, done
-)
-FINAL_STATES = ("done", "preempted", "stopped")

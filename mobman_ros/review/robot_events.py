@@ -8,7 +8,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from mobman_ros.protocol import names as sn
-from mobman_ros.protocol.keys import FINAL_STATES, KEY_EE_MAX, KEY_PLAN, KEY_STATE, ROBOT_STATES
+from mobman_ros.protocol.execution import FINAL_STATES, ExecutionState, execution_state
+from mobman_ros.protocol.keys import KEY_EE_MAX, KEY_PLAN
 from mobman_ros.review.diagnostics import Status
 
 
@@ -18,21 +19,21 @@ class RobotEvent:
 
     time_ns: int
     level: str
-    state: str
+    state: ExecutionState
     plan: str
     message: str
     values: dict[str, str]
 
 
 def robot_events(all_statuses: Sequence[Status]) -> list[RobotEvent]:
-    """The fake robot's execution statuses; the state from the ``state`` value, else from
-    the message's first word."""
+    """The fake robot's execution statuses, by their ``state`` value (the message is only
+    shown)."""
     out = []
     for status in all_statuses:
         if not _is_robot(status):
             continue
-        state = status.values.get(KEY_STATE) or status.message.split(" ", 1)[0]
-        if state not in ROBOT_STATES:
+        state = execution_state(status.values)
+        if state is None:
             continue
         out.append(
             RobotEvent(
@@ -54,7 +55,9 @@ def final_robot_values(name: str, events: Sequence[RobotEvent]) -> dict[str, str
     running = [
         e
         for e in events
-        if e.plan == name and e.state in ("executing", "stopping") and KEY_EE_MAX in e.values
+        if e.plan == name
+        and e.state in (ExecutionState.EXECUTING, ExecutionState.STOPPING)
+        and KEY_EE_MAX in e.values
     ]
     chosen = final[-1] if final else running[-1] if running else None
     return dict(chosen.values) if chosen else {}

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mobman_ros.core.schedule import supersede
-from mobman_ros.protocol.keys import FINAL_STATES, KEY_SHIFT
+from mobman_ros.protocol.execution import FINAL_STATES, ExecutionState
+from mobman_ros.protocol.keys import KEY_SHIFT
 from mobman_ros.review.plans import RecordedPlan
 from mobman_ros.review.robot_events import RobotEvent, final_robot_values
 from mobman_ros.review.stamps import NS
@@ -58,7 +59,7 @@ def executions(
     """Each recorded plan's turn (module docstring), in start order, the plans the robot
     refused and those replaced before their start included (they did not run); tracking
     figures are filled by :func:`mobman_ros.review.tracking.track`."""
-    refused = {e.plan for e in events if e.state == "refused"}
+    refused = {e.plan for e in events if e.state == ExecutionState.REFUSED}
     shifts = {
         e.plan: int(round(float(e.values[KEY_SHIFT]) * NS))
         for e in events

@@ -12,6 +12,7 @@
     state_timeout: 1.0          # s: odom/joint_states older than this are not used
     handover_delay: 1.0         # s: a plan replacing a moving one starts this long after asked
     handover_retries: 2
+    search_retries: true        # search again when the first search finds no plan (general)
     start_lead: 0.2             # s: a plan from rest starts this long after it is published
     replan_on_obstacles: true
     static_obstacles: ""        # Nav2 style "[[[x, y], [x, y], [x, y]], ...]" in frame_id

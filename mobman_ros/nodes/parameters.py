@@ -188,6 +188,12 @@ def planner_specs() -> list[ParameterSpec]:
             (0, 10),
         ),
         ParameterSpec(
+            "search_retries",
+            True,
+            "general method: when the first search finds no publishable motion, search again "
+            "(CMA-ES from the same seeds, then a GA over a richer genome; up to 4x the budget)",
+        ),
+        ParameterSpec(
             "start_lead",
             0.2,
             "a plan from rest starts this long (s) after it is published",
@@ -268,6 +274,7 @@ class PlannerSettings:
     state_timeout: float
     handover_delay: float
     handover_retries: int
+    search_retries: bool
     start_lead: float
     replan_on_obstacles: bool
     static_obstacles: tuple[np.ndarray, ...]

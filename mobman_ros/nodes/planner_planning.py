@@ -18,7 +18,7 @@ import numpy as np
 from mobman_ros.core import kernels
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.failures import FailureKind
-from mobman_ros.core.planner import PlanResult, plan_scenario
+from mobman_ros.core.planner import RETRIES, PlanResult, plan_scenario
 from mobman_ros.nodes import conversions as cv
 from mobman_ros.nodes.parameters import PlannerSettings
 from mobman_ros.nodes.progress import ProgressProblem, progress_reporter, published_record
@@ -67,7 +67,11 @@ class PlannerPlanning:
                 return should_stop() or (deadline is not None and self._now_ns() > deadline)
 
             result = plan_scenario(
-                start.scenario, on_generation=progress, should_stop=stop, problem=problem
+                start.scenario,
+                on_generation=progress,
+                should_stop=stop,
+                problem=problem,
+                retries=RETRIES if settings.search_retries else (),
             )
             if should_stop():
                 self._stopped(request)

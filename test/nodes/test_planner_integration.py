@@ -22,6 +22,7 @@ from visualization_msgs.msg import MarkerArray
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.planner import plan_scenario
+from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
@@ -353,3 +354,29 @@ def test_static_obstacles_and_markers(planner):
     )
     assert markers and len(markers[-1].points) == 4  # closed triangle
     set_ok(planner, {"static_obstacles": ""})
+
+
+def test_search_retries_say_what_they_searched_and_can_be_turned_off(planner, config_dir):
+    # the node's template (config/planner.yaml): the paper's mixed scenario, general method,
+    # automatic goals; a 0.3 m box on its neutral platform path makes its three seeds collide
+    template = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml").with_changes(
+        method="general", goal_heading=None, goal_shoulder=None
+    )
+    problem = PlanningProblem(template)
+    neutral = problem.general.rollout(problem.general.initial_guesses())
+    centre = neutral.q[0, neutral.q.shape[1] // 2, :2]
+    box = centre + 0.15 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    set_ok(planner, {"replan_on_obstacles": False, "ga.population_size": 3})
+    set_ok(planner, {"ga.generations": 1, "search_retries": False})
+    mark = publish_obstacle(planner, box, 3)
+    planner.wait_status(lambda s: "obstacle id 3 set; 1 obstacle(s)" in s.message, mark)
+
+    mark = publish_path(planner, PAPER_LINE)  # 3 evaluations, the seeds: all collide
+    alone = outcome(planner, mark, ERROR, "no feasible motion found in 3 evaluations")
+    assert "searched again" not in alone.message
+
+    set_ok(planner, {"search_retries": True})
+    mark = publish_path(planner, PAPER_LINE)
+    retried = outcome(planner, mark, ERROR, "no feasible motion found in 3 evaluations")
+    assert "searched again without one (cmaes over 3 shape terms" in retried.message
+    assert "genetic over 6 shape terms" in retried.message

@@ -84,7 +84,7 @@ class Recorder:
             i = int(np.argmin(np.where(feasible, out.cost, np.inf)))
             if out.cost[i] < self.best:
                 self.best, self.best_x = float(out.cost[i]), x[i].copy()
-        self._records.append((x, out.cost, feasible, out.repaired))
+        self._records.append((x, out.cost, feasible, out.regenerated))
         return out
 
     def publishable(self, tries: int = 20) -> float:
@@ -98,12 +98,14 @@ class Recorder:
         """
         if not self._records:
             return math.inf
-        x, cost, feasible, repaired = (np.concatenate(a) for a in zip(*self._records, strict=True))
+        x, cost, feasible, regenerated = (
+            np.concatenate(a) for a in zip(*self._records, strict=True)
+        )
         order = np.flatnonzero(feasible)
         order = order[np.argsort(cost[order], kind="stable")]
         _, first = np.unique(x[order], axis=0, return_index=True)
         order = order[np.sort(first)]
-        chosen = np.concatenate((order[:tries], order[repaired[order] == 0][:tries]))
+        chosen = np.concatenate((order[:tries], order[regenerated[order] == 0][:tries]))
         for i in sorted(set(chosen.tolist()), key=lambda i: (cost[i], i)):
             if _passes(self.problem, x[i], float(cost[i])):
                 return float(cost[i])

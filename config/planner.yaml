@@ -33,7 +33,7 @@
     acceleration_bounds:        # rad/s^2, the eq 40 search box
       heading: [-1.0, 1.0]
       shoulder: [-1.0, 1.0]
-    repair:                     # eq 41
+    regeneration:               # eq 41
       heading_step: 0.03
       shoulder_step: 0.03
       max_multiple: 3

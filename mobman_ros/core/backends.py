@@ -43,11 +43,11 @@ class Backend(Protocol):
 
     def paper_population(self, problem: PlanningProblem, x: np.ndarray) -> Arrays:
         """The paper method's figures of x (P, 4): cost (inf where invalid), valid,
-        torque_ok, total_torque, manipulability_sum, repaired, each (P,)."""
+        torque_ok, total_torque, manipulability_sum, regenerated, each (P,)."""
 
     def via_rollout(self, problem: PlanningProblem, x: np.ndarray) -> Arrays:
         """The via-point pass with eq 41 of x (P, 4): heading (P, N), shoulder (P, N),
-        platform (P, N, 2), valid (P,), repaired (P,)."""
+        platform (P, N, 2), valid (P,), regenerated (P,)."""
 
     def general_population(self, motion: GeneralMotion, x: np.ndarray) -> Arrays:
         """The general method's figures of genes x (P, D) (C-contiguous): cost, valid,
@@ -69,7 +69,7 @@ class NumpyBackend:
     step_platforms = staticmethod(kernels.step_platforms)
 
     def paper_population(self, problem: PlanningProblem, x: np.ndarray) -> Arrays:
-        heading, shoulder, platform, valid, repaired = via_pass.via_rollout(problem, x)
+        heading, shoulder, platform, valid, regenerated = via_pass.via_rollout(problem, x)
         times, scenario = problem.via_times, problem.scenario
         motion = problem._motion(x, times, problem.via_ee, heading, shoulder, platform)
         valid &= np.all(motion.valid, axis=-1)
@@ -82,7 +82,7 @@ class NumpyBackend:
         torque_ok = np.all(np.abs(tau) <= problem._torque_limits, axis=(-2, -1))
         valid &= np.isfinite(cost)
         cost = np.where(valid, cost, np.inf)
-        return cost, valid, torque_ok & valid, total_torque, w.sum(axis=-1), repaired
+        return cost, valid, torque_ok & valid, total_torque, w.sum(axis=-1), regenerated
 
     def via_rollout(self, problem: PlanningProblem, x: np.ndarray) -> Arrays:
         return via_pass.via_rollout(problem, x)

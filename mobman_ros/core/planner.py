@@ -75,7 +75,7 @@ def build_plan(
         "lam": scenario.lam,
         "feasible": bool(figures.valid[0] and np.all(motion.valid)),
         "torque_within_limits": bool(figures.torque_ok[0]),
-        "regenerated_via_points": int(figures.repaired[0]),
+        "regenerated_via_points": int(figures.regenerated[0]),
         "parameters": candidate.x.tolist(),
         "max_manipulability": problem.max_manipulability,
     }
@@ -157,8 +157,8 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
         return candidates
     if problem.general is not None:  # no regenerations: best first, in cost order
         return candidates[:CANDIDATES_TRIED]
-    repaired = problem.evaluate(np.array([c.x for c in candidates])).repaired
-    rest = sorted(range(1, len(candidates)), key=lambda i: (repaired[i] > 0, i))
+    regenerated = problem.evaluate(np.array([c.x for c in candidates])).regenerated
+    rest = sorted(range(1, len(candidates)), key=lambda i: (regenerated[i] > 0, i))
     return [candidates[i] for i in [0, *rest][:CANDIDATES_TRIED]]
 
 

@@ -1,10 +1,11 @@
 """The nodes' ROS parameters: specifications, descriptors and the typed settings they make.
 
 Every planner parameter maps onto a field of the core's Scenario, RobotParams,
-GeneticSettings or RepairSettings (``robot.<field>``, ``ga.<field>``, ``repair.<field>``,
-``weights.eps``...), so validation is the core's: :func:`planner_settings` builds the
-settings from a flat ``{name: value}`` mapping and raises the core's PlanningInputError with
-its message, which the nodes return as the reason of a refused parameter set.
+GeneticSettings or RegenerationSettings (``robot.<field>``, ``ga.<field>``,
+``regeneration.<field>``, ``weights.eps``...), so validation is the core's:
+:func:`planner_settings` builds the settings from a flat ``{name: value}`` mapping and
+raises the core's PlanningInputError with its message, which the nodes return as the
+reason of a refused parameter set.
 Conventions: NaN means "automatic" (``goal.*``) or "uniform box" (``robot.platform_inertia``);
 pairs ``[lower, upper]`` and the five torque limits are double arrays.
 """
@@ -24,7 +25,7 @@ from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.inverse_kinematics import start_configuration
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario import RepairSettings, Scenario, scenario_from_dict
+from mobman_ros.core.scenario import RegenerationSettings, Scenario, scenario_from_dict
 from mobman_ros.nodes.conversions import parse_polygons
 
 T = TypeVar("T")
@@ -91,7 +92,7 @@ _GA_DESCRIPTIONS = {
     "seed": ("random seed: same seed and inputs give the same plan", (0, 2**63 - 1)),
 }
 
-_REPAIR_DESCRIPTIONS = {
+_REGENERATION_DESCRIPTIONS = {
     "heading_step": "eq 41 random-walk step Delta for theta3, rad",
     "shoulder_step": "eq 41 random-walk step Delta for theta5, rad",
     "max_multiple": "eq 41 multiples r drawn from [-max_multiple, max_multiple]",
@@ -203,15 +204,15 @@ def planner_specs() -> list[ParameterSpec]:
         ),
         *_scenario_specs(),
     ]
-    repair = RepairSettings()
-    for f in dataclasses.fields(RepairSettings):
-        value = getattr(repair, f.name)
+    regeneration = RegenerationSettings()
+    for f in dataclasses.fields(RegenerationSettings):
+        value = getattr(regeneration, f.name)
         integer = isinstance(value, int)
         specs.append(
             ParameterSpec(
-                f"repair.{f.name}",
+                f"regeneration.{f.name}",
                 value if integer else float(value),
-                _REPAIR_DESCRIPTIONS[f.name],
+                _REGENERATION_DESCRIPTIONS[f.name],
                 (0, 2**62) if integer else None,
             )
         )
@@ -307,7 +308,7 @@ def planner_settings(values: Mapping[str, Any]) -> PlannerSettings:
         "output_dt": values["output_dt"],
         "safety_margin": values["safety_margin"],
         "ga": pick("ga."),
-        "repair": pick("repair."),
+        "regeneration": pick("regeneration."),
         "name": "ros",
         "method": values["method"],
     }

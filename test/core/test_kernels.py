@@ -45,7 +45,7 @@ def problem(problems):
 
 
 def _population(problem: PlanningProblem, seed: int) -> np.ndarray:
-    """200 vectors in the search box, 200 in a box three times wider (many repairs)."""
+    """200 vectors in the search box, 200 in a box three times wider (many regenerations)."""
     rng = np.random.default_rng(seed)
     span = problem.upper - problem.lower
     inside = problem.lower + span * rng.random((200, 4))
@@ -78,11 +78,11 @@ def test_evaluate_matches_the_numpy_path(problems, seed):
     reference, compiled = _both(problems, "evaluate", x)
     # the populations exercise what the kernel must reproduce
     assert reference.valid.any() and not reference.valid.all()
-    assert np.count_nonzero(reference.repaired) > 20
+    assert np.count_nonzero(reference.regenerated) > 20
     assert reference.torque_ok.any() and (reference.valid & ~reference.torque_ok).any()
     np.testing.assert_array_equal(compiled.valid, reference.valid)
     np.testing.assert_array_equal(compiled.torque_ok, reference.torque_ok)
-    np.testing.assert_array_equal(compiled.repaired, reference.repaired)
+    np.testing.assert_array_equal(compiled.regenerated, reference.regenerated)
     for name in ("cost", "total_torque", "manipulability_sum"):
         _assert_close(getattr(reference, name), getattr(compiled, name))
 
@@ -102,10 +102,10 @@ def test_via_rollout_matches_the_numpy_path(problems):
 def test_sample_matches_the_numpy_path(problems):
     x = _population(problems[0], 3)
     evaluation = problems[0].evaluate(x)
-    repaired = x[np.flatnonzero(evaluation.valid & (evaluation.repaired > 0))[0]]
-    plain = x[np.flatnonzero(evaluation.valid & (evaluation.repaired == 0))[0]]
+    regenerated = x[np.flatnonzero(evaluation.valid & (evaluation.regenerated > 0))[0]]
+    plain = x[np.flatnonzero(evaluation.valid & (evaluation.regenerated == 0))[0]]
     times = np.linspace(0.0, problems[0].scenario.duration, 37)
-    for vector in (repaired, plain):
+    for vector in (regenerated, plain):
         reference, compiled = _both(problems, "sample", vector, times)
         for name in ("q", "qd", "qdd", "tau"):
             np.testing.assert_allclose(
@@ -125,11 +125,11 @@ def test_obstacle_scenario_collisions_change_the_outcome():
     for pair in (with_obstacle, without):
         reference, compiled = _both(pair, "evaluate", x)
         np.testing.assert_array_equal(compiled.valid, reference.valid)
-        np.testing.assert_array_equal(compiled.repaired, reference.repaired)
+        np.testing.assert_array_equal(compiled.regenerated, reference.regenerated)
         _assert_close(reference.cost, compiled.cost)
         outcomes.append(reference)
     changed = (outcomes[0].valid != outcomes[1].valid) | (
-        outcomes[0].repaired != outcomes[1].repaired
+        outcomes[0].regenerated != outcomes[1].regenerated
     )
     assert np.count_nonzero(changed) > 20
 
@@ -139,10 +139,10 @@ def test_an_individual_that_only_eq41_can_save_is_saved_the_same_way():
     numpy_problem, problem = _pair(load_scenario(SCENARIOS / "paper_mixed.yaml"))
     x = _population(problem, 5)
     reference = numpy_problem.evaluate(x)
-    saved = np.flatnonzero(reference.valid & (reference.repaired >= 2))
+    saved = np.flatnonzero(reference.valid & (reference.regenerated >= 2))
     assert saved.size > 0
     one = problem.evaluate(x[saved[:1]])
-    assert one.valid[0] and one.repaired[0] == reference.repaired[saved[0]]
+    assert one.valid[0] and one.regenerated[0] == reference.regenerated[saved[0]]
     assert one.cost[0] == pytest.approx(reference.cost[saved[0]], rel=RTOL)
 
 

@@ -23,7 +23,7 @@ from mobman_ros.core.robot import RobotParams
 from mobman_ros.core.scenario import StartState, load_scenario
 
 SCENARIOS = "config/scenarios"
-FIELDS = ("cost", "valid", "torque_ok", "total_torque", "manipulability_sum", "repaired")
+FIELDS = ("cost", "valid", "torque_ok", "total_torque", "manipulability_sum", "regenerated")
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_automatic_goals(scenario):
 def test_population_covers_valid_invalid_and_regenerated_individuals(population):
     _, ev = population
     assert 0 < ev.valid.sum() < 30
-    assert np.any(ev.valid & (ev.repaired > 0))
+    assert np.any(ev.valid & (ev.regenerated > 0))
     assert np.all(np.isinf(ev.cost[~ev.valid]))
     assert not np.any(ev.torque_ok & ~ev.valid)
 
@@ -94,7 +94,7 @@ def test_evaluate_on_a_population_equals_row_by_row(problem, population):
         one = problem.evaluate(x[i : i + 1])
         for name in FIELDS:
             got, want = getattr(one, name)[0], getattr(ev, name)[i]
-            if name in ("valid", "torque_ok", "repaired") or not np.isfinite(want):
+            if name in ("valid", "torque_ok", "regenerated") or not np.isfinite(want):
                 assert got == want, (name, i)
             else:
                 assert got == pytest.approx(want, rel=1e-12), (name, i)
@@ -104,7 +104,7 @@ def test_evaluate_does_not_depend_on_the_neighbours(problem, population):
     x, ev = population
     order = np.random.default_rng(2).permutation(len(x))
     shuffled = problem.evaluate(x[order])
-    for name in ("valid", "torque_ok", "repaired"):
+    for name in ("valid", "torque_ok", "regenerated"):
         np.testing.assert_array_equal(getattr(shuffled, name), getattr(ev, name)[order])
     for name in ("cost", "total_torque", "manipulability_sum"):
         np.testing.assert_allclose(getattr(shuffled, name), getattr(ev, name)[order], rtol=1e-12)
@@ -119,23 +119,23 @@ def test_evaluate_is_deterministic_including_regenerations(problem, scenario, po
     assert_same(doubled, ev, slice(30, 60))
 
 
-def test_regenerations_depend_on_the_repair_seed(scenario, population):
-    # the eq-41 draws are keyed: another repair seed changes some regenerated individual,
+def test_regenerations_depend_on_the_regeneration_seed(scenario, population):
+    # the eq-41 draws are keyed: another regeneration seed changes some regenerated individual,
     # so the determinism above is not the absence of randomness
     x, ev = population
     other = PlanningProblem(
-        scenario.with_changes(repair=dataclasses.replace(scenario.repair, seed=1))
+        scenario.with_changes(regeneration=dataclasses.replace(scenario.regeneration, seed=1))
     )
     again = other.evaluate(x)
-    regenerated = (ev.repaired > 0) | (again.repaired > 0)
-    unrepaired = (ev.repaired == 0) & (again.repaired == 0)
-    np.testing.assert_array_equal(again.cost[unrepaired], ev.cost[unrepaired])
+    regenerated = (ev.regenerated > 0) | (again.regenerated > 0)
+    unregenerated = (ev.regenerated == 0) & (again.regenerated == 0)
+    np.testing.assert_array_equal(again.cost[unregenerated], ev.cost[unregenerated])
     assert np.any(again.cost[regenerated] != ev.cost[regenerated])
 
 
-def test_a_repair_seed_evaluates_without_warnings(scenario):
+def test_a_regeneration_seed_evaluates_without_warnings(scenario):
     problem = PlanningProblem(
-        scenario.with_changes(repair=dataclasses.replace(scenario.repair, seed=7))
+        scenario.with_changes(regeneration=dataclasses.replace(scenario.regeneration, seed=7))
     )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -205,15 +205,15 @@ def test_tight_torque_limits_flag_without_invalidating(scenario, population):
 # ------------------------------------------------------------------ the sampled motion
 
 
-def _unrepaired(population):
+def _unregenerated(population):
     x, ev = population
-    return x[np.flatnonzero(ev.valid & (ev.repaired == 0))[0]]
+    return x[np.flatnonzero(ev.valid & (ev.regenerated == 0))[0]]
 
 
 def test_sample_realises_the_encoded_quintics_of_eq_40(problem, population):
     # x = [heading acc at 0, at T, shoulder acc at 0, at T]; both joints start at the start
     # state and end at their goals at rest (eqs 30-39)
-    x = _unrepaired(population)
+    x = _unregenerated(population)
     motion = problem.sample(x, np.array([0.0, 2.5, 5.0]))
     q, qd, qdd = motion.q, motion.qd, motion.qdd
     np.testing.assert_allclose(q[0], problem.q0, atol=1e-9)
@@ -224,7 +224,7 @@ def test_sample_realises_the_encoded_quintics_of_eq_40(problem, population):
 
 
 def test_sample_keeps_the_constraint_and_the_path_on_a_fine_grid(problem, population):
-    x = _unrepaired(population)
+    x = _unregenerated(population)
     fine = np.linspace(0.0, 5.0, 381)  # 20 samples per via-point interval
     motion = problem.sample(x, fine)
     assert np.all(motion.valid)

@@ -12,7 +12,7 @@ from mobman_ros.core.errors import PolygonError, ScenarioError, SettingsError, U
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario import RepairSettings, load_scenario
+from mobman_ros.core.scenario import RegenerationSettings, load_scenario
 from mobman_ros.nodes.parameters import (
     fake_robot_settings,
     fake_robot_specs,
@@ -30,7 +30,7 @@ def test_every_core_setting_is_a_described_parameter():
     for cls, prefix in (
         (RobotParams, "robot."),
         (GeneticSettings, "ga."),
-        (RepairSettings, "repair."),
+        (RegenerationSettings, "regeneration."),
     ):
         assert {f"{prefix}{f.name}" for f in dataclasses.fields(cls)} <= names
     assert {"weights.eps", "weights.lam", "goal.heading", "start.elbow", "frame_id"} <= names

@@ -492,9 +492,9 @@ def test_evaluate_is_total_and_the_kernels_agree_with_the_numpy_reference(scenar
         assert np.all(np.isfinite(figures.cost[figures.valid]))
         assert np.all(np.isinf(figures.cost[~figures.valid]))
         assert not np.any(figures.torque_ok & ~figures.valid)
-        assert np.all(figures.repaired >= 0)
+        assert np.all(figures.regenerated >= 0)
     np.testing.assert_array_equal(fast.valid, reference.valid)
-    np.testing.assert_array_equal(fast.repaired, reference.repaired)
+    np.testing.assert_array_equal(fast.regenerated, reference.regenerated)
     np.testing.assert_allclose(fast.cost[fast.valid], reference.cost[fast.valid], rtol=1e-9)
     # the GA's genomes decode into the search box, and evaluate there like any x
     bits = SMALL_GA.bits_per_parameter

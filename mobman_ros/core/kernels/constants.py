@@ -102,7 +102,7 @@ class Constants(NamedTuple):
     shoulder_step (rad), max_multiple, attempts: eq 41's regeneration; margin (m) and half
     extents of the footprint (m); eps, lam, max_manipulability: eq 21; obstacles:
     :class:`Obstacles`; duration T (s), start and goal values (rad) and start rates (rad/s)
-    of heading and shoulder: the quintics of eqs 29-39; repair_seed: mixed into eq 41's
+    of heading and shoulder: the quintics of eqs 29-39; regeneration_seed: mixed into eq 41's
     draws.
     """
 
@@ -136,7 +136,7 @@ class Constants(NamedTuple):
     shoulder_start: float
     shoulder_goal: float
     shoulder_rate: float
-    repair_seed: int
+    regeneration_seed: int
 
 
 def _array(values) -> np.ndarray:
@@ -160,10 +160,10 @@ def constants_for(problem: PlanningProblem) -> Constants:
         ee_acc=ee_acc,
         start_xy=_array(problem.q0[:2]),
         branch=float(problem.branch),
-        heading_step=float(s.repair.heading_step),
-        shoulder_step=float(s.repair.shoulder_step),
-        max_multiple=int(s.repair.max_multiple),
-        attempts=int(s.repair.attempts),
+        heading_step=float(s.regeneration.heading_step),
+        shoulder_step=float(s.regeneration.shoulder_step),
+        max_multiple=int(s.regeneration.max_multiple),
+        attempts=int(s.regeneration.attempts),
         half_length=0.5 * float(r.platform_length),
         half_width=0.5 * float(r.platform_width),
         margin=float(s.safety_margin),
@@ -178,5 +178,5 @@ def constants_for(problem: PlanningProblem) -> Constants:
         shoulder_start=float(problem.q0[4]),
         shoulder_goal=float(problem.goal_shoulder),
         shoulder_rate=float(s.start.shoulder_rate),
-        repair_seed=int(s.repair.seed),
+        regeneration_seed=int(s.regeneration.seed),
     )

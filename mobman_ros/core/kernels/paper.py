@@ -132,7 +132,7 @@ def _rollout_one(
         shoulder[j] = _quintic_at(shoulder_coeffs, k.via_times[j])[0]
     platform[0, 0], platform[0, 1] = k.start_xy[0], k.start_xy[1]
     valid = True
-    repaired = 0
+    regenerated = 0
     edges = k.obstacles.edges
     for j in range(1, n):
         px, py = platform[j - 1, 0], platform[j - 1, 1]
@@ -147,14 +147,14 @@ def _rollout_one(
                 )
                 if ok:
                     heading[j], shoulder[j] = new_heading, new_shoulder
-                    repaired += 1
+                    regenerated += 1
                     break
         valid = valid and ok
         if ok:
             platform[j, 0], platform[j, 1] = x, y
         else:
             platform[j, 0], platform[j, 1] = px, py
-    return valid, repaired
+    return valid, regenerated
 
 
 @jit
@@ -164,22 +164,22 @@ def via_rollout(
     """via_pass.via_rollout for a population x (P, 4) (C-contiguous).
 
     Returns heading (P, N), shoulder (P, N) rad, platform (P, N, 2) m, valid (P,),
-    repaired (P,).
+    regenerated (P,).
     """
     pop, n = x.shape[0], k.via_times.shape[0]
     heading = np.empty((pop, n))
     shoulder = np.empty((pop, n))
     platform = np.empty((pop, n, 2))
     valid = np.empty(pop, dtype=np.bool_)
-    repaired = np.empty(pop, dtype=np.int64)
+    regenerated = np.empty(pop, dtype=np.int64)
     heading_coeffs, shoulder_coeffs = np.empty(6), np.empty(6)
     for i in range(pop):
         _encoded_quintics(k, x[i], heading_coeffs, shoulder_coeffs)
-        valid[i], repaired[i] = _rollout_one(
-            k, heading_coeffs, shoulder_coeffs, individual_key(x[i], k.repair_seed), heading[i],
-            shoulder[i], platform[i],
+        valid[i], regenerated[i] = _rollout_one(
+            k, heading_coeffs, shoulder_coeffs, individual_key(x[i], k.regeneration_seed),
+            heading[i], shoulder[i], platform[i],
         )  # fmt: skip
-    return heading, shoulder, platform, valid, repaired
+    return heading, shoulder, platform, valid, regenerated
 
 
 # --- the whole evaluation (PlanningProblem.evaluate) -------------------------------------
@@ -268,7 +268,7 @@ def evaluate_population(
     """problem.evaluate for a population x (P, 4) (C-contiguous).
 
     Returns cost (P,) (inf where invalid), valid, torque_ok (P,) bool, total_torque (P,)
-    N^2 m^2 s, manipulability_sum (P,), repaired (P,) int.
+    N^2 m^2 s, manipulability_sum (P,), regenerated (P,) int.
     """
     pop, n = x.shape[0], k.via_times.shape[0]
     cost = np.empty(pop)
@@ -276,13 +276,13 @@ def evaluate_population(
     torque_ok = np.empty(pop, dtype=np.bool_)
     total_torque = np.empty(pop)
     w_sum = np.empty(pop)
-    repaired = np.empty(pop, dtype=np.int64)
+    regenerated = np.empty(pop, dtype=np.int64)
     heading, shoulder, platform = np.empty(n), np.empty(n), np.empty((n, 2))
     heading_coeffs, shoulder_coeffs = np.empty(6), np.empty(6)
     for i in range(pop):
         _encoded_quintics(k, x[i], heading_coeffs, shoulder_coeffs)
-        key = individual_key(x[i], k.repair_seed)
-        ok, repaired[i] = _rollout_one(
+        key = individual_key(x[i], k.regeneration_seed)
+        ok, regenerated[i] = _rollout_one(
             k, heading_coeffs, shoulder_coeffs, key, heading, shoulder, platform
         )
         c, samples_ok, torques_ok, total_torque[i], w_sum[i] = _cost_one(
@@ -292,4 +292,4 @@ def evaluate_population(
         valid[i] = ok
         cost[i] = c if ok else np.inf
         torque_ok[i] = torques_ok and ok
-    return cost, valid, torque_ok, total_torque, w_sum, repaired
+    return cost, valid, torque_ok, total_torque, w_sum, regenerated

@@ -18,7 +18,7 @@ from mobman_ros.core.scenario.model import (
     MERGE_DISTANCE_M,
     MIN_TIME_STEP_S,
     PLANNING_METHODS,
-    RepairSettings,
+    RegenerationSettings,
     Scenario,
     StartState,
 )
@@ -32,7 +32,7 @@ __all__ = [
     "MIN_TIME_STEP_S",
     "PLANNING_METHODS",
     "SCENARIO_KEYS",
-    "RepairSettings",
+    "RegenerationSettings",
     "Scenario",
     "StartState",
     "load_scenario",

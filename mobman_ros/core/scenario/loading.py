@@ -13,7 +13,7 @@ import yaml
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario.model import RepairSettings, Scenario, StartState
+from mobman_ros.core.scenario.model import RegenerationSettings, Scenario, StartState
 from mobman_ros.core.scenario.values import number, numbers, optional_number, vector
 
 # The keys of a scenario mapping; any other is refused by name.
@@ -35,7 +35,7 @@ SCENARIO_KEYS = frozenset(
         "obstacles",
         "robot",
         "ga",
-        "repair",
+        "regeneration",
     }
 )
 
@@ -60,8 +60,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     _only(bounds, {"heading", "shoulder"}, "acceleration_bounds")
     weights = _section(data, "weights")
     _only(weights, {"eps", "lam"}, "weights")
-    repair = _section(data, "repair")
-    _only(repair, {f.name for f in dataclasses.fields(RepairSettings)}, "repair")
+    regeneration = _section(data, "regeneration")
+    _only(regeneration, {f.name for f in dataclasses.fields(RegenerationSettings)}, "regeneration")
     defaults = Scenario.__dataclass_fields__
     kwargs: dict[str, Any] = {
         "name": str(data.get("name", "scenario")),
@@ -82,7 +82,9 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         ),
         "robot": RobotParams.from_dict(_section(data, "robot")),
         "ga": GeneticSettings.from_dict(_section(data, "ga")),
-        "repair": RepairSettings(**{k: _repair_value(k, v) for k, v in repair.items()}),
+        "regeneration": RegenerationSettings(
+            **{k: _regeneration_value(k, v) for k, v in regeneration.items()}
+        ),
     }
     for key in ("heading", "shoulder"):
         if key in bounds:
@@ -147,12 +149,12 @@ def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
     return value
 
 
-def _repair_value(key: str, value: Any) -> float | int:
+def _regeneration_value(key: str, value: Any) -> float | int:
     if key in ("max_multiple", "attempts", "seed"):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ScenarioError(f"repair.{key} must be a non-negative integer, got {value!r}")
+            raise ScenarioError(f"regeneration.{key} must be a non-negative integer, got {value!r}")
         return value
-    step = number(f"repair.{key}", value)
+    step = number(f"regeneration.{key}", value)
     if step <= 0:
-        raise ScenarioError(f"repair.{key} must be > 0, got {step}")
+        raise ScenarioError(f"regeneration.{key} must be > 0, got {step}")
     return step

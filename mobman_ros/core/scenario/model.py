@@ -1,4 +1,4 @@
-"""The Scenario dataclass and its parts (the start state, the eq 41 repair settings),
+"""The Scenario dataclass and its parts (the start state, the eq 41 regeneration settings),
 validated when built; the bounds that keep a scenario's numerics finite."""
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ class StartState:
 
 
 @dataclass(frozen=True)
-class RepairSettings:
+class RegenerationSettings:
     """Eq 41 regeneration of invalid via-points: ``p_j = p_{j-1} + r Delta``.
 
     ``r`` is an integer drawn uniformly from [-max_multiple, max_multiple]; at most
@@ -99,7 +99,7 @@ class Scenario:
     obstacles: tuple[np.ndarray, ...] = ()
     robot: RobotParams = field(default_factory=RobotParams)
     ga: GeneticSettings = field(default_factory=GeneticSettings)
-    repair: RepairSettings = field(default_factory=RepairSettings)
+    regeneration: RegenerationSettings = field(default_factory=RegenerationSettings)
     name: str = "scenario"
     method: str = "general"
     join_duration: float = 0.0
@@ -296,5 +296,5 @@ class Scenario:
             "obstacles": [p.tolist() for p in self.obstacles],
             "robot": self.robot.to_dict(),
             "ga": self.ga.to_dict(),
-            "repair": dataclasses.asdict(self.repair),
+            "regeneration": dataclasses.asdict(self.regeneration),
         }

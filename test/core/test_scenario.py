@@ -22,7 +22,12 @@ from mobman_ros.core.errors import (
     SettingsError,
 )
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario import Scenario, load_scenario, scenario_from_dict
+from mobman_ros.core.scenario import (
+    RegenerationSettings,
+    Scenario,
+    load_scenario,
+    scenario_from_dict,
+)
 
 SCENARIOS = "config/scenarios"
 PAPER = ("torque", "manipulability", "mixed", "obstacle")
@@ -100,6 +105,31 @@ def test_repeated_waypoints_are_merged():
     np.testing.assert_array_equal(s.waypoints, [[2, 0, 1], [-2, 2, 2]])
     still = Scenario(waypoints=np.array([[1.0, 0.0, 1.5]]))  # one point: stand still
     np.testing.assert_array_equal(still.waypoints, [[1.0, 0.0, 1.5], [1.0, 0.0, 1.5]])
+
+
+# A saved file's eq-41 section under its former name, with values other than the defaults.
+SAVED_REGENERATION = {
+    "heading_step": 0.05,
+    "shoulder_step": 0.02,
+    "max_multiple": 2,
+    "attempts": 5,
+    "seed": 9,
+}
+
+
+def test_the_former_repair_section_loads_as_the_regeneration_section(tmp_path):
+    new = load_scenario(write(tmp_path, changed(regeneration=SAVED_REGENERATION), "new.yaml"))
+    old = load_scenario(write(tmp_path, changed(repair=SAVED_REGENERATION), "old.yaml"))
+    assert old.regeneration == RegenerationSettings(**SAVED_REGENERATION)
+    assert old.to_dict() == new.to_dict()
+    with pytest.raises(ScenarioError, match=r"regeneration\.attempts"):
+        load_scenario(write(tmp_path, changed(repair={"attempts": -1})))
+
+
+def test_the_regeneration_section_under_both_names_is_refused(tmp_path):
+    both = changed(regeneration=SAVED_REGENERATION, repair=SAVED_REGENERATION)
+    with pytest.raises(ScenarioError, match="both regeneration and repair"):
+        load_scenario(write(tmp_path, both))
 
 
 # ------------------------------------------------------------------ refusals, by key

@@ -36,7 +36,13 @@ from mobman_ros.core.optimizers.genetic import GeneticSettings, decode
 from mobman_ros.core.planner import motion_of, plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario import SCENARIO_KEYS, Scenario, StartState, scenario_from_dict
+from mobman_ros.core.scenario import (
+    RENAMED_KEYS,
+    SCENARIO_KEYS,
+    Scenario,
+    StartState,
+    scenario_from_dict,
+)
 
 # Hostile genomes and paths overflow inside numpy on their way to "infeasible": expected.
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -333,8 +339,8 @@ json_tree = st.recursive(
     ),
     max_leaves=12,
 )
-# every key a scenario mapping may have, and one it may not
-SECTIONS = [*sorted(SCENARIO_KEYS), "bogus"]
+# every key a scenario mapping may have (former names too), and one it may not
+SECTIONS = [*sorted(SCENARIO_KEYS), *sorted(RENAMED_KEYS), "bogus"]
 
 
 @given(

@@ -9,7 +9,12 @@ The dataclass and its parts are in :mod:`.model`, the mapping and YAML forms in
 importable from here.
 """
 
-from mobman_ros.core.scenario.loading import SCENARIO_KEYS, load_scenario, scenario_from_dict
+from mobman_ros.core.scenario.loading import (
+    RENAMED_KEYS,
+    SCENARIO_KEYS,
+    load_scenario,
+    scenario_from_dict,
+)
 from mobman_ros.core.scenario.model import (
     MAX_COORDINATE_M,
     MAX_DURATION_S,
@@ -31,6 +36,7 @@ __all__ = [
     "MERGE_DISTANCE_M",
     "MIN_TIME_STEP_S",
     "PLANNING_METHODS",
+    "RENAMED_KEYS",
     "SCENARIO_KEYS",
     "RegenerationSettings",
     "Scenario",

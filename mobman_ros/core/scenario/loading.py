@@ -38,12 +38,16 @@ SCENARIO_KEYS = frozenset(
         "regeneration",
     }
 )
+# Former names of scenario keys, still read as their new names: {former: new}. Saved files
+# with a former name keep loading; a mapping with both names is refused.
+RENAMED_KEYS = {"repair": "regeneration"}
 
 
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     """Build a Scenario from the YAML/JSON mapping form; unknown keys are refused by name."""
     if not isinstance(data, Mapping):
         raise ScenarioError(f"a scenario must be a mapping of keys, got {type(data).__name__}")
+    data = _current_names(data)
     _only(data, SCENARIO_KEYS, "scenario")
     path = _section(data, "path")
     _only(path, {"waypoints", "duration", "times", "join_duration"}, "path")
@@ -125,6 +129,18 @@ def load_scenario(path: str | Path) -> Scenario:
     if "name" not in data:
         scenario = scenario.with_changes(name=path.stem)
     return scenario
+
+
+def _current_names(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``data`` with each former key of RENAMED_KEYS under its new name."""
+    for former, new in RENAMED_KEYS.items():
+        if former in data:
+            if new in data:
+                raise ScenarioError(
+                    f"both {new} and {former} (its former name) are given: keep only {new}"
+                )
+            data = {(new if k == former else k): v for k, v in data.items()}
+    return data
 
 
 def _only(mapping: Mapping[str, Any], allowed: set[str], where: str) -> None:

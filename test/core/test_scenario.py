@@ -22,7 +22,12 @@ from mobman_ros.core.errors import (
     SettingsError,
 )
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario import Scenario, load_scenario, scenario_from_dict
+from mobman_ros.core.scenario import (
+    RegenerationSettings,
+    Scenario,
+    load_scenario,
+    scenario_from_dict,
+)
 
 SCENARIOS = "config/scenarios"
 PAPER = ("torque", "manipulability", "mixed", "obstacle")
@@ -102,6 +107,31 @@ def test_repeated_waypoints_are_merged():
     np.testing.assert_array_equal(still.waypoints, [[1.0, 0.0, 1.5], [1.0, 0.0, 1.5]])
 
 
+# A saved file's eq-41 section under its former name, with values other than the defaults.
+SAVED_REGENERATION = {
+    "heading_step": 0.05,
+    "shoulder_step": 0.02,
+    "max_multiple": 2,
+    "attempts": 5,
+    "seed": 9,
+}
+
+
+def test_the_former_repair_section_loads_as_the_regeneration_section(tmp_path):
+    new = load_scenario(write(tmp_path, changed(regeneration=SAVED_REGENERATION), "new.yaml"))
+    old = load_scenario(write(tmp_path, changed(repair=SAVED_REGENERATION), "old.yaml"))
+    assert old.regeneration == RegenerationSettings(**SAVED_REGENERATION)
+    assert old.to_dict() == new.to_dict()
+    with pytest.raises(ScenarioError, match=r"regeneration\.attempts"):
+        load_scenario(write(tmp_path, changed(repair={"attempts": -1})))
+
+
+def test_the_regeneration_section_under_both_names_is_refused(tmp_path):
+    both = changed(regeneration=SAVED_REGENERATION, repair=SAVED_REGENERATION)
+    with pytest.raises(ScenarioError, match="both regeneration and repair"):
+        load_scenario(write(tmp_path, both))
+
+
 # ------------------------------------------------------------------ refusals, by key
 
 NAN, INF = float("nan"), float("inf")
@@ -115,7 +145,8 @@ BAD = [
     ("unknown-goal", changed(goal__elbow=0.1), ScenarioError, r"\['elbow'\] in goal"),
     ("unknown-weights", changed(weights__mu=1.0), ScenarioError, r"\['mu'\] in weights"),
     ("unknown-bounds", changed(acceleration_bounds__yaw=[0, 1]), ScenarioError, r"'yaw'"),
-    ("unknown-repair", changed(repair={"tries": 3}), ScenarioError, r"\['tries'\] in repair"),
+    ("unknown-regeneration", changed(regeneration={"tries": 3}), ScenarioError,
+     r"\['tries'\] in regeneration"),
     ("unknown-robot", changed(robot={"wheels": 4}), SettingsError, r"robot parameter.*wheels"),
     ("unknown-ga", changed(ga__elitism=True), SettingsError, r"elitism"),
     # NaN and infinities
@@ -161,8 +192,10 @@ BAD = [
      r"heading_acceleration needs lower < upper"),
     ("text-bounds", changed(acceleration_bounds__shoulder=["a", 1]), ScenarioError,
      r"acceleration_bounds\.shoulder"),
-    ("negative-attempts", changed(repair={"attempts": -1}), ScenarioError, r"repair\.attempts"),
-    ("zero-step", changed(repair={"heading_step": 0}), ScenarioError, r"repair\.heading_step"),
+    ("negative-attempts", changed(regeneration={"attempts": -1}), ScenarioError,
+     r"regeneration\.attempts"),
+    ("zero-step", changed(regeneration={"heading_step": 0}), ScenarioError,
+     r"regeneration\.heading_step"),
     ("negative-length", changed(robot={"upper_arm_length": -1.0}), SettingsError,
      r"robot\.upper_arm_length"),
     ("reversed-limits", changed(robot={"yaw_limits": [1.0, -1.0]}), SettingsError,

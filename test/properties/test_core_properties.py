@@ -36,7 +36,13 @@ from mobman_ros.core.optimizers.genetic import GeneticSettings, decode
 from mobman_ros.core.planner import motion_of, plan_scenario
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario import SCENARIO_KEYS, Scenario, StartState, scenario_from_dict
+from mobman_ros.core.scenario import (
+    RENAMED_KEYS,
+    SCENARIO_KEYS,
+    Scenario,
+    StartState,
+    scenario_from_dict,
+)
 
 # Hostile genomes and paths overflow inside numpy on their way to "infeasible": expected.
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -333,8 +339,8 @@ json_tree = st.recursive(
     ),
     max_leaves=12,
 )
-# every key a scenario mapping may have, and one it may not
-SECTIONS = [*sorted(SCENARIO_KEYS), "bogus"]
+# every key a scenario mapping may have (former names too), and one it may not
+SECTIONS = [*sorted(SCENARIO_KEYS), *sorted(RENAMED_KEYS), "bogus"]
 
 
 @given(
@@ -492,9 +498,9 @@ def test_evaluate_is_total_and_the_kernels_agree_with_the_numpy_reference(scenar
         assert np.all(np.isfinite(figures.cost[figures.valid]))
         assert np.all(np.isinf(figures.cost[~figures.valid]))
         assert not np.any(figures.torque_ok & ~figures.valid)
-        assert np.all(figures.repaired >= 0)
+        assert np.all(figures.regenerated >= 0)
     np.testing.assert_array_equal(fast.valid, reference.valid)
-    np.testing.assert_array_equal(fast.repaired, reference.repaired)
+    np.testing.assert_array_equal(fast.regenerated, reference.regenerated)
     np.testing.assert_allclose(fast.cost[fast.valid], reference.cost[fast.valid], rtol=1e-9)
     # the GA's genomes decode into the search box, and evaluate there like any x
     bits = SMALL_GA.bits_per_parameter

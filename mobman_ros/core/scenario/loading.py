@@ -13,7 +13,7 @@ import yaml
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.optimizers.genetic import GeneticSettings
 from mobman_ros.core.robot import RobotParams
-from mobman_ros.core.scenario.model import RepairSettings, Scenario, StartState
+from mobman_ros.core.scenario.model import RegenerationSettings, Scenario, StartState
 from mobman_ros.core.scenario.values import number, numbers, optional_number, vector
 
 # The keys of a scenario mapping; any other is refused by name.
@@ -35,15 +35,19 @@ SCENARIO_KEYS = frozenset(
         "obstacles",
         "robot",
         "ga",
-        "repair",
+        "regeneration",
     }
 )
+# Former names of scenario keys, still read as their new names: {former: new}. Saved files
+# with a former name keep loading; a mapping with both names is refused.
+RENAMED_KEYS = {"repair": "regeneration"}
 
 
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     """Build a Scenario from the YAML/JSON mapping form; unknown keys are refused by name."""
     if not isinstance(data, Mapping):
         raise ScenarioError(f"a scenario must be a mapping of keys, got {type(data).__name__}")
+    data = _current_names(data)
     _only(data, SCENARIO_KEYS, "scenario")
     path = _section(data, "path")
     _only(path, {"waypoints", "duration", "times", "join_duration"}, "path")
@@ -60,8 +64,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     _only(bounds, {"heading", "shoulder"}, "acceleration_bounds")
     weights = _section(data, "weights")
     _only(weights, {"eps", "lam"}, "weights")
-    repair = _section(data, "repair")
-    _only(repair, {f.name for f in dataclasses.fields(RepairSettings)}, "repair")
+    regeneration = _section(data, "regeneration")
+    _only(regeneration, {f.name for f in dataclasses.fields(RegenerationSettings)}, "regeneration")
     defaults = Scenario.__dataclass_fields__
     kwargs: dict[str, Any] = {
         "name": str(data.get("name", "scenario")),
@@ -82,7 +86,9 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         ),
         "robot": RobotParams.from_dict(_section(data, "robot")),
         "ga": GeneticSettings.from_dict(_section(data, "ga")),
-        "repair": RepairSettings(**{k: _repair_value(k, v) for k, v in repair.items()}),
+        "regeneration": RegenerationSettings(
+            **{k: _regeneration_value(k, v) for k, v in regeneration.items()}
+        ),
     }
     for key in ("heading", "shoulder"):
         if key in bounds:
@@ -125,6 +131,18 @@ def load_scenario(path: str | Path) -> Scenario:
     return scenario
 
 
+def _current_names(data: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``data`` with each former key of RENAMED_KEYS under its new name."""
+    for former, new in RENAMED_KEYS.items():
+        if former in data:
+            if new in data:
+                raise ScenarioError(
+                    f"both {new} and {former} (its former name) are given: keep only {new}"
+                )
+            data = {(new if k == former else k): v for k, v in data.items()}
+    return data
+
+
 def _only(mapping: Mapping[str, Any], allowed: set[str], where: str) -> None:
     unknown = sorted(set(mapping) - allowed)
     if unknown:
@@ -147,12 +165,12 @@ def _section(data: Mapping[str, Any], key: str) -> Mapping[str, Any]:
     return value
 
 
-def _repair_value(key: str, value: Any) -> float | int:
+def _regeneration_value(key: str, value: Any) -> float | int:
     if key in ("max_multiple", "attempts", "seed"):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ScenarioError(f"repair.{key} must be a non-negative integer, got {value!r}")
+            raise ScenarioError(f"regeneration.{key} must be a non-negative integer, got {value!r}")
         return value
-    step = number(f"repair.{key}", value)
+    step = number(f"regeneration.{key}", value)
     if step <= 0:
-        raise ScenarioError(f"repair.{key} must be > 0, got {step}")
+        raise ScenarioError(f"regeneration.{key} must be > 0, got {step}")
     return step

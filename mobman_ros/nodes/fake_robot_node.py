@@ -32,7 +32,13 @@ from mobman_ros.nodes.diagnostics import guarded, log_line, publish_status
 from mobman_ros.nodes.executable_plan import ExecutablePlan
 from mobman_ros.nodes.execution import PlanFollower
 from mobman_ros.nodes.lifecycle import run_node
-from mobman_ros.nodes.parameters import declare, fake_robot_settings, fake_robot_specs
+from mobman_ros.nodes.parameters import (
+    declare,
+    fake_robot_settings,
+    fake_robot_specs,
+    given_parameters,
+    unknown_parameters,
+)
 from mobman_ros.nodes.qos import EVENTS, LATCHED, LATCHED_IN, STATE
 from mobman_ros.protocol import names as sn
 from mobman_ros.protocol.execution import ExecutionState, ExecutionStatus
@@ -99,6 +105,10 @@ class FakeRobotNode(Node):
             f"ready at x={q[0]:.3f} y={q[1]:.3f} heading={q[2]:.4f}, arm "
             f"[{q[3]:.4f}, {q[4]:.4f}, {q[5]:.4f}] rad, {s.rate:g} Hz"
         )
+        for line in unknown_parameters(given_parameters(self), fake_robot_specs()):
+            name = STATUS_NAME.full_name(self._fqn)
+            publish_status(self._diag_pub, self._now_ns(), name, Level.ERROR, line, {}, self._fqn)
+            log_line(self.get_logger(), Level.ERROR, line)
 
     # -- trajectory parts ------------------------------------------------------------------
     def _on_arm(self, msg: JointTrajectory) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar, get_type_hints
 
@@ -381,6 +381,39 @@ def typed_settings(cls: type[T], values: Mapping[str, Any], **given: Any) -> T:
         if f.name not in given
     }
     return cls(**given, **plain)
+
+
+# Parameters rclpy declares on every node itself.
+RCLPY_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+# Parameters renamed since a release, former prefix -> prefix now (a params file may still
+# give the former name).
+RENAMED_PARAMETERS = {"repair.": "regeneration."}
+
+
+def unknown_parameters(given: Iterable[str], specs: Sequence[ParameterSpec]) -> list[str]:
+    """One sentence per parameter a params file or ``-p`` gave that no spec declares: rclpy
+    ignores such a value without a word, so the node reports it (with the name now of a
+    renamed one)."""
+    known = {spec.name for spec in specs} | RCLPY_PARAMETERS
+    lines = []
+    for name in sorted(set(given) - known):
+        now = next(
+            (
+                name.replace(old, new, 1)
+                for old, new in RENAMED_PARAMETERS.items()
+                if name.startswith(old)
+            ),
+            None,
+        )
+        hint = f": it was renamed {now}" if now else " (msg_docs lists the node's parameters)"
+        lines.append(f"parameter {name} is not a parameter of this node and was ignored{hint}")
+    return lines
+
+
+def given_parameters(node: Any) -> list[str]:
+    """Names of the parameter values given to an rclpy node at start (params files, ``-p``):
+    rclpy keeps them in ``Node._parameter_overrides`` (rclpy 7.1, pinned), declared or not."""
+    return list(getattr(node, "_parameter_overrides", {}))
 
 
 def declare(node: Any, specs: Sequence[ParameterSpec]) -> dict[str, Any]:

@@ -52,9 +52,11 @@ from mobman_ros.nodes.parameters import (
     PlannerSettings,
     current_values,
     declare,
+    given_parameters,
     plain_value,
     planner_settings,
     planner_specs,
+    unknown_parameters,
 )
 from mobman_ros.nodes.plan_publisher import PlanPublisher
 from mobman_ros.nodes.planner_planning import PlannerPlanning
@@ -157,6 +159,8 @@ class PlannerNode(PlannerPlanning, PlannerSafety, Node):
             f"ready: planning in '{self._settings.frame_id}', "
             f"{len(self._settings.static_obstacles)} static obstacle(s)"
         )
+        for line in unknown_parameters(given_parameters(self), [*self._specs, *safety_specs()]):
+            self._report(STATUS_INPUTS, Level.ERROR, line, {})
 
     # -- parameters ------------------------------------------------------------------------
     def _check_parameters(self, parameters: list) -> SetParametersResult:

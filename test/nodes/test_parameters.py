@@ -145,3 +145,17 @@ def test_fake_robot_starts_where_the_paper_scenarios_start(config_dir, params_fr
     assert settings.rate == 50.0 and not math.isnan(settings.start_tolerance)
     with pytest.raises(UnreachableError, match="out of the arm's reach"):
         fake_robot_settings(values | {"initial.ee": [9.0, 9.0, 1.0]})
+
+
+def test_a_given_parameter_no_spec_declares_is_named_with_its_new_name():
+    from mobman_ros.nodes.parameters import planner_specs, unknown_parameters
+
+    given = ["ga.seed", "use_sim_time", "repair.seed", "handover_retrys"]
+    lines = unknown_parameters(given, planner_specs())
+    assert lines == [
+        "parameter handover_retrys is not a parameter of this node and was ignored "
+        "(msg_docs lists the node's parameters)",
+        "parameter repair.seed is not a parameter of this node and was ignored: it was "
+        "renamed regeneration.seed",
+    ]
+    assert unknown_parameters(["ga.seed", "regeneration.seed"], planner_specs()) == []

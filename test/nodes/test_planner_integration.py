@@ -380,3 +380,17 @@ def test_search_retries_say_what_they_searched_and_can_be_turned_off(planner, co
     retried = outcome(planner, mark, ERROR, "no feasible motion found in 3 evaluations")
     assert "searched again without one (cmaes over 3 shape terms" in retried.message
     assert "genetic over 6 shape terms" in retried.message
+
+
+def test_an_unknown_parameter_in_a_params_file_is_reported_not_ignored(launch, tmp_path):
+    extra = tmp_path / "old.yaml"
+    extra.write_text("/**:\n  ros__parameters:\n    repair.seed: 3\n    handover_retrys: 1\n")
+    graph = launch([("mobman_ros.nodes.planner_node", ["--params-file", str(extra)])])
+    try:
+        (process,) = graph.processes
+        assert process.wait_for_line("repair.seed is not a parameter of this node", 60.0)
+        assert "it was renamed regeneration.seed" in process.output()
+        assert process.wait_for_line("handover_retrys is not a parameter of this node", 60.0)
+        assert graph.get_parameters(NODE, ["regeneration.seed"])["regeneration.seed"] == 0
+    finally:
+        graph.close()

@@ -505,7 +505,10 @@ def on_robot_trial(rig: Rig, trial: dict) -> None:
     pose = cv.odometry_pose(rig.probe.messages("odom")[-1])
     mark = rig.mark()
     sent = time.time_ns()
-    rig.publish_obstacle(99, square(pose[:2], 0.6))
+    # 2 m a side round the last odom pose: still under the footprint (1.4 x 1.0 m) after the
+    # robot has gone on 1.3 m, at about 1 m/s here, while odom, the obstacle and the
+    # planner's decision travel on a loaded machine (0.6 m once missed it by the decision)
+    rig.publish_obstacle(99, square(pose[:2], 2.0))
     status = rig.wait_status(lambda s: sn.PLANNER_SAFETY.matches(s.name), mark, 10.0)
     trial["decision"] = cv.status_values(status).get("action")
     trial["reason"] = status.message

@@ -22,7 +22,7 @@ from mobman_ros.core.kernels.state import body_state, forearm_angle
 @jit(inline=True)
 def _start_motion(rate: float, acc: float, settle: float, t: float) -> tuple[float, float, float]:
     """general.start_profile at one time: ``(v0 t + a0 t^2 / 2) w(t / settle)`` and rates."""
-    if t >= settle:
+    if t >= settle or (rate == 0.0 and acc == 0.0):  # gone, or a start at rest: exactly 0
         return 0.0, 0.0, 0.0
     u = t / settle
     w = 1.0 - u**4 * (35.0 - 84.0 * u + 70.0 * u * u - 20.0 * u**3)

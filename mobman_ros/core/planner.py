@@ -257,41 +257,69 @@ def plan_scenario(
     else:
         failure = Failure(FailureKind.NO_FEASIBLE_MOTION)
         message = empty_search(problem, result.evaluations)
-    if problem.general is None or not retries:
-        elapsed = time.perf_counter() - started
-        return PlanResult(None, message, result, elapsed, failure, rejected=rejected)
+    searches = 1
+    if problem.general is not None and retries:
+        retried = _retry(problem, scenario, optimizer, hooks, start_rates, retries)
+        searches += retried.searches
+        if retried.plan is not None:
+            elapsed = time.perf_counter() - started
+            return PlanResult(
+                retried.plan, "ok", retried.result, elapsed, rejected=retried.rejected,
+                searches=searches,
+            )  # fmt: skip
+        message += retried.note
+        if retried.cut_short:  # a later deadline may let the retries run their course
+            failure = Failure(FailureKind.CANCELLED)
+    elapsed = time.perf_counter() - started
+    return PlanResult(None, message, result, elapsed, failure, rejected=rejected, searches=searches)
+
+
+@dataclass
+class _Retried:
+    """What the retries came to: the plan of the one that found it (else None), with its
+    search's result and rejections; how many searches ran; whether a stop cut them short;
+    the note they add to the first search's message."""
+
+    plan: Plan | None
+    result: OptimizerResult | None
+    rejected: int
+    searches: int
+    cut_short: bool
+    note: str
+
+
+def _retry(
+    problem: PlanningProblem,
+    scenario: Scenario,
+    first_optimizer: str,
+    hooks: dict,
+    start_rates: tuple[np.ndarray, np.ndarray] | None,
+    retries: tuple[Retry, ...],
+) -> _Retried:
+    """Run ``retries`` in turn until one finds a publishable motion. Leaves the problem's
+    genome at the last retry's (a plan's genes say their genome: ``problem.sample`` reads
+    any)."""
     searched, cut_short = [], False
     for retry in retries:
-        if should_stop is not None and should_stop():
+        if hooks["should_stop"] is not None and hooks["should_stop"]():
             cut_short = True
             break
-        name = retry.optimizer or ("cmaes" if optimizer == "genetic" else "genetic")
+        name = retry.optimizer or ("cmaes" if first_optimizer == "genetic" else "genetic")
         if retry.shape_terms != problem.general.terms:
             problem.set_shape_terms(retry.shape_terms)
         ga = scenario.ga
-        budget = replace(
-            scenario,
-            ga=replace(
-                ga, seed=ga.seed + retry.seed_offset, generations=ga.generations * retry.budget
-            ),
-        )
-        again = _search(problem, budget, name, hooks)
+        budget = ga.generations * retry.budget
+        ga = replace(ga, seed=ga.seed + retry.seed_offset, generations=budget)
+        again = _search(problem, replace(scenario, ga=ga), name, hooks)
         if again.cancelled:
             cut_short = True
             break
         searched.append(f"{name} over {retry.shape_terms} shape terms, {again.evaluations}")
-        plan, again_rejected, _ = _first_publishable(problem, again, start_rates)
+        plan, rejected, _ = _first_publishable(problem, again, start_rates)
         if plan is not None:
-            elapsed = time.perf_counter() - started
-            return PlanResult(
-                plan, "ok", again, elapsed, rejected=again_rejected, searches=1 + len(searched)
-            )
-    if searched:
-        message += "; searched again without one (" + "; ".join(searched) + " evaluations)"
-    if cut_short:  # a later deadline may let the retries run their course
-        message += "; a further search was cut short by the request's deadline or a stop"
-        failure = Failure(FailureKind.CANCELLED)
-    elapsed = time.perf_counter() - started
-    return PlanResult(
-        None, message, result, elapsed, failure, rejected=rejected, searches=1 + len(searched)
-    )
+            return _Retried(plan, again, rejected, len(searched), False, "")
+    note = "; searched again without one (" + "; ".join(searched) + " evaluations)"
+    note = note if searched else ""
+    if cut_short:
+        note += "; a further search was cut short by the request's deadline or a stop"
+    return _Retried(None, None, 0, len(searched), cut_short, note)

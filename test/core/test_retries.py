@@ -18,6 +18,7 @@ from mobman_ros.core.failures import FailureKind
 from mobman_ros.core.planner import RETRIES, Retry, plan_scenario, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import load_scenario
+from support.scenes import box_on_the_neutral_path
 
 RICH = (Retry("genetic", shape_terms=6, budget=400, seed_offset=1),)
 
@@ -26,10 +27,7 @@ RICH = (Retry("genetic", shape_terms=6, budget=400, seed_offset=1),)
 def boxed():
     """The scenario whose seeds all collide (module docstring)."""
     scenario = load_scenario("config/scenarios/paper_mixed.yaml").with_changes(method="general")
-    problem = PlanningProblem(scenario)
-    neutral = problem.general.rollout(problem.general.initial_guesses())
-    centre = neutral.q[0, neutral.q.shape[1] // 2, :2]
-    box = centre + 0.15 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    box = box_on_the_neutral_path(scenario)
     ga = dataclasses.replace(scenario.ga, population_size=3, generations=1)
     return scenario.with_changes(obstacles=(box,), ga=ga)
 

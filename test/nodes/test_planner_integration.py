@@ -22,7 +22,6 @@ from visualization_msgs.msg import MarkerArray
 from mobman_ros.core.geometry import ObstacleSet
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.planner import plan_scenario
-from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.robot import ARM_JOINT_NAMES, WHEEL_JOINT_NAMES, RobotParams
 from mobman_ros.core.scenario import load_scenario
 from mobman_ros.nodes import conversions as cv
@@ -30,6 +29,7 @@ from mobman_ros.nodes.qos import LATCHED
 from mobman_ros.protocol import names as sn
 from mobman_ros.protocol.records import Outcome
 from support.probe import LATCHED_IN
+from support.scenes import box_on_the_neutral_path
 
 pytestmark = pytest.mark.integration
 
@@ -362,10 +362,7 @@ def test_search_retries_say_what_they_searched_and_can_be_turned_off(planner, co
     template = load_scenario(config_dir / "scenarios" / "paper_mixed.yaml").with_changes(
         method="general", goal_heading=None, goal_shoulder=None
     )
-    problem = PlanningProblem(template)
-    neutral = problem.general.rollout(problem.general.initial_guesses())
-    centre = neutral.q[0, neutral.q.shape[1] // 2, :2]
-    box = centre + 0.15 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    box = box_on_the_neutral_path(template)
     set_ok(planner, {"replan_on_obstacles": False, "ga.population_size": 3})
     set_ok(planner, {"ga.generations": 1, "search_retries": False})
     mark = publish_obstacle(planner, box, 3)

@@ -31,6 +31,10 @@ class ExecutionState(StrEnum):
     STOPPED = "stopped"  # a stop plan (msg_docs/safety.md): executing, done
 
 
+# Every state's text (``in ExecutionState`` refuses a plain string on Python 3.11).
+_STATES = frozenset(s.value for s in ExecutionState)
+
+
 def execution_state(values: Mapping[str, str]) -> ExecutionState | None:
     """The ``state`` value of a status's values, or None when it is not an execution state
     (a status of another kind)."""
@@ -38,7 +42,6 @@ def execution_state(values: Mapping[str, str]) -> ExecutionState | None:
     return ExecutionState(state) if state in _STATES else None
 
 
-_STATES = frozenset(s.value for s in ExecutionState)
 # The states that end a plan's execution.
 FINAL_STATES = frozenset({ExecutionState.DONE, ExecutionState.PREEMPTED, ExecutionState.STOPPED})
 

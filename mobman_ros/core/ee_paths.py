@@ -30,26 +30,27 @@ JOIN_MATCHED_ORDER = 2
 def join_coefficients(
     start: tuple[np.ndarray, np.ndarray, np.ndarray],
     end: list[np.ndarray],
-    duration: float,
+    duration: float | np.ndarray,
 ) -> np.ndarray:
     """The join: the polynomial (3 + len(end), D) from a state to a path's start, lowest first.
 
     start: position, velocity, acceleration (D,) at local time 0 (the end effector now);
-    end: position and its first ``len(end) - 1`` derivatives (D,) at ``duration`` (the
-    path's start). With position, velocity and acceleration at both ends it is the quintic
-    of eqs 29-39 in each coordinate: the joined path is continuous in acceleration at both
-    ends of the join.
+    end: position and its first ``len(end) - 1`` derivatives (D,) at ``duration`` (s; an
+    array of durations (M,) gives the M joins at once, (M, 3 + len(end), D)). With position,
+    velocity and acceleration at both ends it is the quintic of eqs 29-39 in each
+    coordinate: the joined path is continuous in acceleration at both ends of the join.
     """
     size = 3 + len(end)
-    lhs = np.zeros((size, size))
-    rhs = np.zeros((size, np.asarray(start[0]).size))
+    durations = np.asarray(duration, dtype=float)
+    lhs = np.zeros(durations.shape + (size, size))
+    rhs = np.zeros(durations.shape + (size, np.asarray(start[0]).size))
     for order in range(3):  # derivatives 0..2 at t = 0
-        lhs[order, order] = math.factorial(order)
-        rhs[order] = start[order]
+        lhs[..., order, order] = math.factorial(order)
+        rhs[..., order, :] = start[order]
     for order in range(len(end)):  # derivatives 0..len(end)-1 at t = duration
         for k in range(order, size):
-            lhs[3 + order, k] = math.perm(k, order) * duration ** (k - order)
-        rhs[3 + order] = end[order]
+            lhs[..., 3 + order, k] = math.perm(k, order) * durations ** (k - order)
+        rhs[..., 3 + order, :] = end[order]
     return np.linalg.solve(lhs, rhs)
 
 

@@ -40,6 +40,8 @@ MIN_JOIN_DURATION = 0.5
 JOIN_DURATION_STEP = 1.05
 JOIN_DURATION_STEPS = 120
 JOIN_SAMPLES = 200
+# Durations whose bounds are checked at once (join_duration stops at the first gentle batch).
+JOIN_BATCH = 16
 
 
 def state_at(plan: Plan, elapsed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -61,21 +63,30 @@ def join_duration(start: tuple[np.ndarray, np.ndarray, np.ndarray], proper: Smoo
     """
     end = [d[0] for d in proper.derivatives(np.array([0.0]), JOIN_MATCHED_ORDER)]
     speed_cap = max(JOIN_SPEED, 1.25 * float(np.linalg.norm(start[1])))
-    s = np.linspace(0.0, 1.0, JOIN_SAMPLES)
     durations = MIN_JOIN_DURATION * JOIN_DURATION_STEP ** np.arange(JOIN_DURATION_STEPS)
     speeds, accelerations = np.empty(durations.size), np.empty(durations.size)
-    for k, duration in enumerate(durations):
-        coefficients = join_coefficients(start, end, float(duration))
-        _, vel, acc = polynomial_derivatives(coefficients.T[None], (s * duration)[:, None, None], 2)
-        speeds[k] = np.linalg.norm(vel, axis=-1).max()
-        accelerations[k] = np.linalg.norm(acc, axis=-1).max()
+    # shortest first, a batch at a time: most joins are gentle within the first batch
+    for first in range(0, durations.size, JOIN_BATCH):
+        batch = slice(first, first + JOIN_BATCH)
+        speeds[batch], accelerations[batch] = _join_peaks(start, end, durations[batch])
+        gentle = (speeds[batch] <= speed_cap) & (accelerations[batch] <= JOIN_ACCELERATION)
+        if np.any(gentle):
+            return float(durations[first + int(np.argmax(gentle))])
     speed_ok = speeds <= speed_cap
     if not np.any(speed_ok):
         return float(durations[int(np.argmin(speeds))])
-    gentle = speed_ok & (accelerations <= JOIN_ACCELERATION)
-    if np.any(gentle):
-        return float(durations[int(np.argmax(gentle))])
     return float(durations[int(np.argmin(np.where(speed_ok, accelerations, np.inf)))])
+
+
+def _join_peaks(
+    start: tuple[np.ndarray, np.ndarray, np.ndarray], end: list[np.ndarray], durations: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Peak end-effector speed (m/s) and acceleration (m/s^2) (M,) of the joins of
+    ``durations`` (M,) s, on JOIN_SAMPLES equally spaced samples of each."""
+    coefficients = join_coefficients(start, end, durations)  # (M, 6, 3)
+    times = (np.linspace(0.0, 1.0, JOIN_SAMPLES)[None, :] * durations[:, None])[..., None]
+    _, vel, acc = polynomial_derivatives(np.swapaxes(coefficients, -1, -2)[:, None], times, 2)
+    return np.linalg.norm(vel, axis=-1).max(axis=-1), np.linalg.norm(acc, axis=-1).max(axis=-1)
 
 
 def scenario_from_state(

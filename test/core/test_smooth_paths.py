@@ -14,12 +14,17 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from mobman_ros.core.ee_paths import EndEffectorPath, SmoothPath
+from mobman_ros.core.ee_paths import EndEffectorPath, SmoothPath, join_coefficients
 from mobman_ros.core.errors import JoinError, PlanningInputError
 from mobman_ros.core.handover import (
     JOIN_ACCELERATION,
+    JOIN_DURATION_STEP,
+    JOIN_DURATION_STEPS,
+    JOIN_SAMPLES,
     JOIN_SPEED,
     MAX_JOIN_DISTANCE,
+    MIN_JOIN_DURATION,
+    join_duration,
     scenario_from_state,
     state_at,
 )
@@ -139,6 +144,39 @@ def test_join_is_continuous_in_acceleration_at_both_ends(points, state, join, ti
     # the path proper starts at its first waypoint from rest
     np.testing.assert_allclose(proper[0][0], points[0], atol=1e-9)
     np.testing.assert_allclose(np.vstack((proper[1], proper[2])), 0.0, atol=1e-9)
+
+
+def _join_duration_by_rule(start, proper: SmoothPath) -> float:
+    """join_duration's documented rule, one duration at a time over the whole grid."""
+    end = [d[0] for d in proper.derivatives(np.array([0.0]), 2)]
+    cap = max(JOIN_SPEED, 1.25 * float(np.linalg.norm(start[1])))
+    s = np.linspace(0.0, 1.0, JOIN_SAMPLES)
+    found = []
+    for duration in MIN_JOIN_DURATION * JOIN_DURATION_STEP ** np.arange(JOIN_DURATION_STEPS):
+        c = join_coefficients(start, end, float(duration))
+        _, vel, acc = polynomial_derivatives(c.T[None], (s * duration)[:, None, None], 2)
+        found.append(
+            (duration, np.linalg.norm(vel, axis=-1).max(), np.linalg.norm(acc, axis=-1).max())
+        )
+    gentle = [d for d, v, a in found if v <= cap and a <= JOIN_ACCELERATION]
+    if gentle:
+        return gentle[0]
+    within = [(a, d) for d, v, a in found if v <= cap]
+    return float(min(within)[1] if within else min((v, d) for d, v, _ in found)[1])
+
+
+@settings(max_examples=25, deadline=None, derandomize=True, database=None)
+@given(
+    points=waypoint_sets(3),
+    offset=arrays(float, (3,), elements=st.floats(-0.9, 0.9)),
+    rates=arrays(float, (2, 3), elements=st.floats(-3.0, 3.0)),
+)
+def test_join_duration_is_the_shortest_within_the_bounds(points, offset, rates):
+    """The batched search picks what the rule picks over the whole grid, for gentle joins
+    and for fast starts that must brake (the fallbacks)."""
+    proper = SmoothPath(points, 4.0, None, np.zeros(3), np.zeros(3))
+    start = (points[0] + offset, rates[0], rates[1])
+    assert join_duration(start, proper) == _join_duration_by_rule(start, proper)
 
 
 def test_septic_law_rests_with_zero_acceleration_and_jerk():

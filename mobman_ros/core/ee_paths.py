@@ -49,9 +49,16 @@ def join_coefficients(
         rhs[..., order, :] = start[order]
     for order in range(len(end)):  # derivatives 0..len(end)-1 at t = duration
         for k in range(order, size):
-            lhs[..., 3 + order, k] = math.perm(k, order) * durations ** (k - order)
+            lhs[..., 3 + order, k] = math.perm(k, order) * _powers(durations, k - order)
         rhs[..., 3 + order, :] = end[order]
     return np.linalg.solve(lhs, rhs)
+
+
+def _powers(values: np.ndarray, exponent: int) -> np.ndarray:
+    """``values ** exponent`` by Python's float power, element by element: numpy's power can
+    differ from it by an ulp, and one join must not depend on how many were built at once."""
+    flat = [float(v) ** exponent for v in values.ravel()]
+    return np.array(flat).reshape(values.shape) if values.ndim else np.float64(flat[0])
 
 
 @dataclass(frozen=True)

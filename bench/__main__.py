@@ -20,6 +20,7 @@ from pathlib import Path  # noqa: E402
 
 from bench import dynamics, machine, node, quality, robustness, speed  # noqa: E402
 from bench.report import render  # noqa: E402
+from mobman_ros.core import threads  # noqa: E402
 from mobman_ros.core.problem import PlanningProblem  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,6 +77,11 @@ def main(argv: list[str] | None = None) -> int:
         if 6 in rows:
             count = args.requests or (12 if quick else robustness.COUNT)
             results["robustness"] = robustness.measure(count)
+    if 6 in rows and not quick and threads.usable_threads() > 1:
+        # the default planner as the node runs it: a population split over every core
+        label = f"general, {threads.usable_threads()} threads (every core)"
+        block = robustness.measure(count, methods=("general",))
+        results["robustness"]["methods"][label] = block["methods"]["general"]
     if 5 in rows:
         results["node_latency"] = node.measure()
     results["bench_seconds"] = time.perf_counter() - started

@@ -4,9 +4,11 @@ A :class:`~mobman_ros.core.problem.PlanningProblem` does its heavy work through 
 ``backend``, a :class:`Backend`: :data:`NUMPY` runs the numpy reference of the core's
 modules (vectorised over the population), :data:`COMPILED` the numba kernels of
 :mod:`mobman_ros.core.kernels` (one individual at a time in machine code, the same
-arithmetic; ``test/core/test_kernels.py`` holds the two equal). The problem picks it by
-name (:func:`backend_named`): ``"auto"`` (the default) is ``"compiled"`` where numba is
-installed and the environment does not set ``MOBMAN_ROS_KERNELS=0``, else ``"numpy"``.
+arithmetic; ``test/core/test_kernels.py`` holds the two equal), a population's rows split
+over the process's cores (:mod:`mobman_ros.core.threads`, the same figures to the bit). The
+problem picks it by name (:func:`backend_named`): ``"auto"`` (the default) is
+``"compiled"`` where numba is installed and the environment does not set
+``MOBMAN_ROS_KERNELS=0``, else ``"numpy"``.
 
 Both backends step the general method's platform with the one platform pass
 (:func:`mobman_ros.core.kernels.step_platforms`, compiled where numba is installed): it has
@@ -24,6 +26,7 @@ from mobman_ros.core import dynamics, kernels, via_pass
 from mobman_ros.core.errors import SettingsError
 from mobman_ros.core.general import BOUND_SCALE
 from mobman_ros.core.kinematics import manipulability_of
+from mobman_ros.core.threads import by_row_blocks
 
 if TYPE_CHECKING:
     from mobman_ros.core.general import GeneralMotion
@@ -115,7 +118,10 @@ class CompiledBackend:
     def paper_population(self, problem: PlanningProblem, x: np.ndarray) -> Arrays:
         if not _paper_shaped(x):
             return NUMPY.paper_population(problem, x)
-        return kernels.evaluate_population(self.constants(problem), np.ascontiguousarray(x))
+        constants = self.constants(problem)
+        return by_row_blocks(
+            lambda rows: kernels.evaluate_population(constants, rows), np.ascontiguousarray(x)
+        )
 
     def via_rollout(self, problem: PlanningProblem, x: np.ndarray) -> Arrays:
         if not _paper_shaped(x):
@@ -129,14 +135,15 @@ class CompiledBackend:
                 bounds=np.ascontiguousarray(motion._arm_limits)
             )
             motion.__dict__["_kernel_constants"] = constants
-        return kernels.general_population(
+        fixed = (
             constants,
             motion.fine_times,
             *(np.ascontiguousarray(a) for a in motion.ee_fine),
             np.array(motion.start_heading, dtype=float),
             np.array(motion.start_shoulder, dtype=float),
             motion._basis_stack,
-            x,
+        )
+        rest = (
             motion._half_diagonal,
             BOUND_SCALE,
             np.ascontiguousarray(motion.via_ee_z[0]),
@@ -145,6 +152,7 @@ class CompiledBackend:
             motion._sigma_fine,
             motion._sigma_via,
         )
+        return by_row_blocks(lambda rows: kernels.general_population(*fixed, rows, *rest), x)
 
     def actuator_torques(
         self, problem: PlanningProblem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray

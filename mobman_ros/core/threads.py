@@ -1,0 +1,72 @@
+"""Running a compiled population kernel on every core this process may use.
+
+The compiled kernels (:mod:`mobman_ros.core.kernels`) evaluate a population one individual
+at a time and release the GIL, so blocks of rows can run at once in threads: the result is
+the single-threaded one to the bit (each individual's arithmetic is its own). The planner's
+time per request is about 70 % in the general method's kernel (README, Benchmarks 6c), so on
+the 2 cores of our reference machine two threads cut a request's wall time by about a third.
+
+How many threads: the cores in this process's affinity mask (``os.sched_getaffinity``), so
+a process pinned to one core (``make bench``'s single-core rows, ``taskset -c 1``) runs one;
+the environment variable :data:`THREADS_VARIABLE` overrides it (``1``: no threads).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+# Sets the threads a population evaluation may use (a positive integer); unset: every core
+# of the process's affinity mask.
+THREADS_VARIABLE = "MOBMAN_ROS_THREADS"
+# Fewest rows worth a thread of their own: a thread's hand-off costs about 20 us, an
+# individual of the general method 25 to 90 us (README, Benchmarks 2).
+MIN_ROWS_PER_THREAD = 8
+
+_pool: ThreadPoolExecutor | None = None
+_pool_size = 0
+_pool_lock = threading.Lock()
+
+Arrays = tuple[np.ndarray, ...]
+
+
+def usable_threads() -> int:
+    """Threads a population evaluation may use: THREADS_VARIABLE, else the process's cores."""
+    given = os.environ.get(THREADS_VARIABLE, "").strip()
+    if given:
+        try:
+            return max(1, int(given))
+        except ValueError:
+            return 1
+    return max(1, len(os.sched_getaffinity(0)))
+
+
+def _workers(count: int) -> ThreadPoolExecutor:
+    """The shared pool, with at least ``count`` workers (made on first use)."""
+    global _pool, _pool_size
+    with _pool_lock:
+        if _pool is None or _pool_size < count:
+            old = _pool
+            _pool = ThreadPoolExecutor(max_workers=count, thread_name_prefix="mobman-population")
+            _pool_size = count
+            if old is not None:
+                old.shutdown(wait=False)
+        return _pool
+
+
+def by_row_blocks(run: Callable[[np.ndarray], Arrays], x: np.ndarray) -> Arrays:
+    """``run(x)`` for a population x (P, D), with x's rows split into contiguous blocks run
+    at once (one on the calling thread): the per-row arrays of every block, concatenated in
+    order. ``run`` must release the GIL and treat its rows independently."""
+    threads = min(usable_threads(), len(x) // MIN_ROWS_PER_THREAD)
+    if threads <= 1:
+        return run(x)
+    blocks = [np.ascontiguousarray(b) for b in np.array_split(x, threads)]
+    pool = _workers(threads - 1)
+    others = [pool.submit(run, block) for block in blocks[1:]]
+    parts = [run(blocks[0])] + [future.result() for future in others]
+    return tuple(np.concatenate(arrays) for arrays in zip(*parts, strict=True))

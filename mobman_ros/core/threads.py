@@ -29,6 +29,7 @@ MIN_ROWS_PER_THREAD = 8
 
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
+_pool_pid = 0  # the process that made the pool: a forked child has none of its threads
 _pool_lock = threading.Lock()
 
 Arrays = tuple[np.ndarray, ...]
@@ -47,12 +48,12 @@ def usable_threads() -> int:
 
 def _workers(count: int) -> ThreadPoolExecutor:
     """The shared pool, with at least ``count`` workers (made on first use)."""
-    global _pool, _pool_size
+    global _pool, _pool_size, _pool_pid
     with _pool_lock:
-        if _pool is None or _pool_size < count:
-            old = _pool
+        if _pool is None or _pool_size < count or _pool_pid != os.getpid():
+            old = _pool if _pool_pid == os.getpid() else None
             _pool = ThreadPoolExecutor(max_workers=count, thread_name_prefix="mobman-population")
-            _pool_size = count
+            _pool_size, _pool_pid = count, os.getpid()
             if old is not None:
                 old.shutdown(wait=False)
         return _pool

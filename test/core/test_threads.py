@@ -3,7 +3,9 @@ the bit, for both methods, and the thread count follows the environment and the 
 
 from __future__ import annotations
 
+import os
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -84,3 +86,27 @@ def test_thread_count_follows_the_environment_and_the_affinity(monkeypatch):
         lambda rows: (names.append(threading.current_thread().name), rows)[1:], np.zeros((9, 1))
     )
     assert names == [threading.current_thread().name]
+
+
+def test_a_forked_child_gets_a_pool_of_its_own(monkeypatch):
+    """A child forked after the pool was made has none of its threads: it makes a new one
+    (else its blocks would wait for workers that do not exist)."""
+    monkeypatch.setenv(threads.THREADS_VARIABLE, "2")
+    x = np.arange(40.0).reshape(20, 2)
+    threads.by_row_blocks(lambda rows: (rows[:, 0],), x)  # the parent's pool exists
+    pid = os.fork()
+    if pid == 0:  # the child: exit 0 only if the split evaluation completes and is right
+        try:
+            (out,) = threads.by_row_blocks(lambda rows: (rows[:, 0],), x)
+            os._exit(0 if np.array_equal(out, x[:, 0]) else 1)
+        finally:
+            os._exit(2)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            assert os.waitstatus_to_exitcode(status) == 0
+            return
+        time.sleep(0.05)
+    os.kill(pid, 9)
+    pytest.fail("the forked child's split evaluation did not finish in 60 s")

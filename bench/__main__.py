@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         if 6 in rows:
             count = args.requests or (12 if quick else robustness.COUNT)
             results["robustness"] = robustness.measure(count)
-    if 6 in rows and not quick and threads.usable_threads() > 1:
+    if 6 in rows and threads.usable_threads() > 1:
         # the default planner as the node runs it: a population split over every core
         label = f"general, {threads.usable_threads()} threads (every core)"
         block = robustness.measure(count, methods=("general",))

@@ -16,6 +16,7 @@ import pytest
 
 from bench import node
 from bench.__main__ import main
+from mobman_ros.core import threads
 
 
 @pytest.fixture(scope="module")
@@ -99,6 +100,11 @@ def test_robustness_row_classes_every_request(tmp_path):
     general = block["methods"]["general"]
     if general["planned"]:
         assert general["cost_mismatch_max"] < 1e-9  # published cost = eq 21 over its samples
+    threaded = [m for name, m in block["methods"].items() if "threads" in name]
+    if threads.usable_threads() > 1:  # planned again on every core: the same plans
+        assert len(threaded) == 1
+        assert threaded[0]["costs"] == general["costs"]
+        assert threaded[0]["failures"] == general["failures"]
 
 
 def test_robustness_generator_is_seeded_and_documented():

@@ -34,7 +34,9 @@ and keeps the model, the dynamics, eq 21 and every MODEL.md invariant:
   every feasible one and towards feasibility. No eq-41 regeneration.
 - **Search.** The paper's GA with :meth:`GeneralMotion.initial_guesses` (the neutral
   motions the path gives by inverse kinematics) in its first rows; optionally CMA-ES runs
-  from them (:mod:`mobman_ros.core.optimizers.cmaes`).
+  from them (:mod:`mobman_ros.core.optimizers.cmaes`). The planner's last retries refine
+  the closest motion an earlier search found in another genome: :meth:`GeneralMotion.fitted`
+  carries it over (``mobman_ros.core.planner.RETRIES``).
 """
 
 from __future__ import annotations
@@ -240,6 +242,21 @@ class GeneralMotion:
         rows[:, 1] = shoulder
         rows[:, -1] = 0.5 * (self.lower[-1] + self.upper[-1])
         return np.clip(rows, self.lower, self.upper)
+
+    def fitted(self, x: np.ndarray, source: GeneralMotion) -> np.ndarray:
+        """Genes (D,) of this genome for the motion of genes x (D',) of ``source``'s genome:
+        the same goals and settle time, and the shape amplitudes whose bumps fit
+        ``source``'s bumps best on the platform's sub-step grid (least squares; exact for
+        the same genome), within this genome's bounds."""
+        x = np.asarray(x, float)
+        k, terms = source.terms, self.terms
+        genes = np.zeros(self.lower.size)
+        genes[[0, 1, -1]] = x[[0, 1, -1]]
+        for joint in range(2):
+            shape = x[2 + joint * k : 2 + (joint + 1) * k] @ source.basis_fine[0]
+            amplitudes = np.linalg.lstsq(self.basis_fine[0].T, shape, rcond=None)[0]
+            genes[2 + joint * terms : 2 + (joint + 1) * terms] = amplitudes
+        return np.clip(genes, self.lower, self.upper)
 
     # -- encoded joints ----------------------------------------------------------------
     def encoded(

@@ -10,7 +10,8 @@ invariant (derivatives on the problem's own resampling of the motion, hard joint
 bounds); the first that passes becomes the plan, so a published plan is always valid. When
 none passes, :class:`~mobman_ros.core.failures.Failure` says why in the request's terms
 (:mod:`mobman_ros.core.failures`). A general-method search that finds no publishable motion
-is followed by :data:`RETRIES`.
+is followed by :data:`RETRIES`: other searches from the seeds, then local refinements of
+the closest motion they found.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from mobman_ros.core.invariants import Resample, plan_violations
 from mobman_ros.core.kinematics import manipulability
 from mobman_ros.core.optimizers import OPTIMIZERS
 from mobman_ros.core.optimizers.base import Candidate, GenerationRecord, OptimizerResult
+from mobman_ros.core.optimizers.cmaes import run_local_cmaes
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import Scenario
@@ -168,13 +170,20 @@ def checking_order(problem: PlanningProblem, candidates: list[Candidate]) -> lis
 METHOD_OPTIMIZERS = {"paper": "genetic", "general": "genetic"}
 
 
+# The optimizer name of a retry that refines the closest motion the earlier searches found
+# (fitted to the retry's genome) by a CMA-ES run with a small step (optimizers/cmaes.py,
+# run_local_cmaes); it is not a key of OPTIMIZERS (it needs that motion).
+LOCAL = "local cmaes"
+
+
 @dataclass(frozen=True)
 class Retry:
     """A further search of the general method after one that found no feasible motion.
 
-    optimizer: a key of OPTIMIZERS, or None for the other of the GA and CMA-ES than the
-    first search's; shape_terms: bumps per encoded joint of its genome; budget: its
-    evaluations in multiples of ``scenario.ga``'s; seed_offset: added to ``ga.seed``.
+    optimizer: a key of OPTIMIZERS, None for the other of the GA and CMA-ES than the
+    first search's, or :data:`LOCAL`; shape_terms: bumps per encoded joint of its genome;
+    budget: its evaluations in multiples of ``scenario.ga``'s; seed_offset: added to
+    ``ga.seed``.
     """
 
     optimizer: str | None
@@ -185,20 +194,42 @@ class Retry:
 
 # The general method's retries, in order, while no search has found a feasible motion: the
 # other search from the same seeds, then a GA over a genome with twice the shape bumps and
-# twice the budget. Measured on the robustness benchmark (README, Benchmarks 6c): they plan
-# about 4 in 10 of the requests the first search leaves empty, on two generator seeds;
-# larger budgets and genomes (8,000 to 20,000 evaluations) planned none of the rest.
-RETRIES = (Retry(None, SHAPE_TERMS, 1, 0), Retry("genetic", 2 * SHAPE_TERMS, 2, 1))
+# twice the budget (README, Benchmarks 6c: about 4 in 10 of the requests the first search
+# leaves empty, on two generator seeds; searches from the seeds at 8,000 to 20,000
+# evaluations planned none of the rest); then three local refinements (LOCAL) of the
+# least-violating motion any earlier search found, fitted to 9, 6 and 3 bumps, 4,000
+# evaluations each. The closest motions of the requests the seeded searches leave empty
+# run the footprint a few cm to 0.3 m into an obstacle; refining that motion with a small
+# step clears it where wider searches did not (Benchmarks 6d): seed 9 293 -> 299 of 300
+# (89, 122, 124, 134, 149 and 291; 136 not), seed 10 291 -> 295, every request planned
+# before with the same plan. Which requests they plan depends on the local runs' seeds and
+# step (CMA-ES is chaotic in its start): of the 16 both seeds left, offsets 2 to 4 planned
+# 8, offsets 5 to 7 at steps 0.1 / 0.05 / 0.03 9 / 9 / 10.
+RETRIES = (
+    Retry(None, SHAPE_TERMS, 1, 0),
+    Retry("genetic", 2 * SHAPE_TERMS, 2, 1),
+    Retry(LOCAL, 3 * SHAPE_TERMS, 2, 5),
+    Retry(LOCAL, 2 * SHAPE_TERMS, 2, 6),
+    Retry(LOCAL, SHAPE_TERMS, 2, 7),
+)
 
 
 def _search(
-    problem: PlanningProblem, scenario: Scenario, optimizer: str, hooks: dict
+    problem: PlanningProblem,
+    scenario: Scenario,
+    optimizer: str,
+    hooks: dict,
+    initial: np.ndarray | None = None,
 ) -> OptimizerResult:
-    """One run of ``optimizer`` over the problem with the budget of ``scenario.ga``."""
+    """One run of ``optimizer`` over the problem with the budget of ``scenario.ga``; the GA
+    and CMA-ES start from ``initial`` (M, D), by default the general method's seeds."""
+    if optimizer == LOCAL:
+        return run_local_cmaes(problem, scenario.ga, initial=initial, **hooks)
     run = OPTIMIZERS[optimizer]
     if optimizer in ("genetic", "cmaes"):
         if problem.general is not None:
-            hooks = {**hooks, "initial": problem.general.initial_guesses()}
+            seeds = problem.general.initial_guesses() if initial is None else initial
+            hooks = {**hooks, "initial": seeds}
         return run(problem, scenario.ga, **hooks)
     return run(problem, seed=scenario.ga.seed, **hooks)
 
@@ -300,6 +331,7 @@ def _retry(
     genome at the last retry's (a plan's genes say their genome: ``problem.sample`` reads
     any)."""
     searched, cut_short = [], False
+    closest = (*problem.closest, problem.general)  # over every genome searched so far
     for retry in retries:
         if hooks["should_stop"] is not None and hooks["should_stop"]():
             cut_short = True
@@ -307,10 +339,17 @@ def _retry(
         name = retry.optimizer or ("cmaes" if first_optimizer == "genetic" else "genetic")
         if retry.shape_terms != problem.general.terms:
             problem.set_shape_terms(retry.shape_terms)
+        initial = None
+        if name == LOCAL:
+            if closest[1] is None:
+                continue
+            initial = problem.general.fitted(closest[1], closest[2])[None, :]
         ga = scenario.ga
         budget = ga.generations * retry.budget
         ga = replace(ga, seed=ga.seed + retry.seed_offset, generations=budget)
-        again = _search(problem, replace(scenario, ga=ga), name, hooks)
+        again = _search(problem, replace(scenario, ga=ga), name, hooks, initial)
+        if problem.closest[0] < closest[0]:
+            closest = (*problem.closest, problem.general)
         if again.cancelled:
             cut_short = True
             break

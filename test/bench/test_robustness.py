@@ -5,7 +5,10 @@ method's first search, the paper's binary GA (README, Benchmarks, row 6), which 
 refine the motions near its seeds; CMA-ES from the seeds plans it, and so does the planner's
 default, whose first retry is that search. Request 291's
 neutral seed runs the footprint onto an obstacle, which the failure message must say (it
-used to blame "the platform cannot follow along its heading").
+used to blame "the platform cannot follow along its heading"). Request 89 (a handover
+among 3 obstacles) is one that no search from the seeds plans: the closest motion runs the
+footprint 0.31 m into an obstacle; the retry that refines that motion over 9 shape bumps
+(``planner.LOCAL``) plans it.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from bench import robustness
-from mobman_ros.core.planner import plan_scenario, publication_problems
+from mobman_ros.core.planner import LOCAL, RETRIES, plan_scenario, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 
 
@@ -32,6 +35,22 @@ def test_the_planners_retries_plan_a_request_its_first_search_may_leave_empty():
     result = plan_scenario(request.scenario, problem=problem)  # default retries
     assert result.feasible, result.message
     assert publication_problems(problem, result.plan) == []
+
+
+def test_a_request_no_search_from_the_seeds_plans_is_planned_by_refining_the_closest():
+    request = robustness.request(89)
+    assert request.kind == "motion" and request.obstacles == 3
+    seeded = [retry for retry in RETRIES if retry.optimizer != LOCAL]
+    alone = plan_scenario(request.scenario, retries=tuple(seeded))
+    assert alone.plan is None and "into an obstacle" in alone.message
+    problem = PlanningProblem(request.scenario)
+    result = plan_scenario(request.scenario, problem=problem)  # default retries
+    assert result.feasible, result.message
+    assert result.searches == len(seeded) + 2  # the first search, the seeded, one local
+    genes = np.asarray(result.plan.metrics["parameters"])
+    assert genes.size == 3 + 2 * RETRIES[len(seeded)].shape_terms
+    assert publication_problems(problem, result.plan) == []
+    assert publication_problems(PlanningProblem(request.scenario), result.plan) == []
 
 
 def test_a_motion_into_an_obstacle_is_explained_as_one():

@@ -7,10 +7,12 @@ import pytest
 
 from mobman_ros.core.optimizers.base import Evaluation
 from mobman_ros.core.optimizers.cmaes import (
+    LOCAL_SIGMA,
     POPULATION,
     SIGMA,
     feasibility_keys,
     run_generations,
+    run_local_cmaes,
     run_seeded_cmaes,
 )
 from mobman_ros.core.optimizers.genetic import GeneticSettings
@@ -96,3 +98,26 @@ def test_reproducible_by_seed_and_cancellable():
     calls = []
     stopped = run_seeded_cmaes(Ring(), should_stop=lambda: calls.append(1) or len(calls) > 3)
     assert stopped.cancelled and stopped.evaluations == 3 * POPULATION
+
+
+def test_a_local_run_starts_at_its_seed_with_the_small_step_and_spends_the_budget():
+    objective = Ring()
+    seed = np.array([2.0, 2.0, 0.0])  # infeasible (|x| < 3), near the ring
+    settings = GeneticSettings(population_size=10, generations=30, seed=1)
+    result = run_local_cmaes(objective, settings, initial=seed[None])
+    first = objective.batches[0]
+    assert len(first) == POPULATION
+    # N(seed, (LOCAL_SIGMA * 10)^2) per coordinate: the spread is the small step's
+    assert np.std(first - seed) < 2 * LOCAL_SIGMA * 10
+    assert result.evaluations == 300 and result.history[-1].evaluations == 300
+    assert result.best is not None  # led out of the infeasible centre by the violation
+    again = run_local_cmaes(Ring(), settings, initial=seed[None])
+    np.testing.assert_array_equal(result.best.x, again.best.x)
+
+
+def test_a_local_run_restarts_from_its_best_sample_when_it_converges():
+    objective = Ring()
+    settings = GeneticSettings(population_size=24, generations=200, seed=0)
+    result = run_local_cmaes(objective, settings, initial=np.array([[4.0, 0.5, 0.0]]))
+    assert result.evaluations == 24 * 200  # runs on after converging, from its best
+    np.testing.assert_allclose(result.best.x, [3.5, 0.0, 0.0], atol=1e-3)

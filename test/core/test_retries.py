@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from mobman_ros.core.failures import FailureKind
-from mobman_ros.core.planner import RETRIES, Retry, plan_scenario, publication_problems
+from mobman_ros.core.planner import LOCAL, RETRIES, Retry, plan_scenario, publication_problems
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import load_scenario
 from support.scenes import box_on_the_neutral_path
@@ -86,7 +86,36 @@ def test_a_stop_before_the_retries_returns_the_first_failure_as_cancelled(boxed)
     assert "cut short" in result.message
 
 
-def test_the_default_retries_search_otherwise_then_richer():
-    assert RETRIES[0].optimizer is None and RETRIES[0].shape_terms == 3
-    assert RETRIES[-1].shape_terms > RETRIES[0].shape_terms
-    assert RETRIES[-1].budget > 1
+def test_the_default_retries_search_otherwise_then_richer_then_refine_the_closest():
+    other, richer, *local = RETRIES
+    assert other.optimizer is None and other.shape_terms == 3
+    assert richer.shape_terms > other.shape_terms and richer.budget > 1
+    assert local and all(retry.optimizer == LOCAL for retry in local)
+    assert len({retry.seed_offset for retry in RETRIES}) == len(RETRIES)
+
+
+def test_a_genome_fitted_to_its_own_genes_is_those_genes(boxed):
+    problem = PlanningProblem(boxed)
+    general = problem.general
+    genes = general.initial_guesses()[1].copy()
+    genes[2 : 2 + 2 * general.terms] = [0.4, -0.7, 0.2, 0.1, -0.3, 0.5]
+    np.testing.assert_allclose(general.fitted(genes, general), genes, atol=1e-12)
+
+
+def test_a_richer_genome_fitted_to_a_motion_follows_its_heading(boxed):
+    problem = PlanningProblem(boxed)
+    three = problem.general
+    genes = three.initial_guesses()[0].copy()
+    genes[2:5] = [0.4, -0.7, 0.2]
+    problem.set_shape_terms(9)
+    nine = problem.general
+    fitted = nine.fitted(genes, three)
+    assert fitted.size == 3 + 2 * 9
+    np.testing.assert_array_equal(fitted[[0, 1, -1]], genes[[0, 1, -1]])
+    neutral = three.encoded(three.initial_guesses()[:1], fine=True)[0][0][0]
+    heading_3 = three.encoded(genes[None], fine=True)[0][0][0]
+    heading_9 = nine.encoded(fitted[None], fine=True)[0][0][0]
+    # the narrower bumps ripple about the wider ones (0.29 rad at most here, 0.34 of the
+    # neutral heading's rms distance), but the fit is the motion's, not the neutral one
+    rms = lambda a: float(np.sqrt(np.mean(a**2)))  # noqa: E731
+    assert rms(heading_9 - heading_3) < 0.4 * rms(neutral - heading_3)

@@ -33,6 +33,11 @@ converges (spread below ``TOL_X``) or, while nothing feasible has been seen, whe
 spent its share of the budget (``1 / (seeds + 1)`` each), so one seed stuck in an
 infeasible basin does not take the budget from the others; short runs from several starts
 found cheaper plans than one long run on the benchmark. Reproducible by ``settings.seed``.
+
+**Local runs.** :func:`run_local_cmaes` is one run from one motion with a small step
+(``LOCAL_SIGMA``), restarted from its best sample when it converges: the planner's last
+retries refine with it the closest motion the searches from the seeds found
+(:data:`mobman_ros.core.planner.RETRIES`).
 """
 
 from __future__ import annotations
@@ -60,6 +65,10 @@ MAX_CONDITION = 1e14  # end a run when the covariance's condition number exceeds
 # 12 / 24 samples x 0.2 / 0.3 on the robustness benchmark's failures (README, row 6).
 POPULATION = 24
 SIGMA = 0.3
+# Initial step (box units) of run_local_cmaes, which refines one motion: chosen among 0.03,
+# 0.05 and 0.1 on the robustness benchmark's failures (planner.RETRIES: 10, 9 and 9 of the
+# 16 requests seeds 9 and 10 left empty before the local retries).
+LOCAL_SIGMA = 0.03
 
 
 def reflect(z: np.ndarray) -> np.ndarray:
@@ -232,12 +241,72 @@ def run_seeded_cmaes(
     return search.result()
 
 
+def run_local_cmaes(
+    objective: Objective,
+    settings: GeneticSettings | None = None,
+    *,
+    initial: np.ndarray,
+    sigma: float = LOCAL_SIGMA,
+    **options: Unpack[RunOptions],
+) -> OptimizerResult:
+    """Refine the motion ``initial[0]`` (D,) by one CMA-ES run of initial step ``sigma``
+    (box units) for ``population_size x generations`` evaluations of ``settings``; when
+    the run converges, another starts from the best sample so far (by
+    :func:`feasibility_keys`' order: feasible by cost, then the least violation).
+
+    Where :func:`run_seeded_cmaes` explores (a large step, then random means), this one stays
+    near a motion an earlier search came closest with, so it can pull a motion that is
+    nearly clear of an obstacle clear of it (the general method's last retries,
+    :data:`mobman_ros.core.planner.RETRIES`). History, ``should_stop``, ``on_generation`` and
+    ``keep`` as in :func:`run_seeded_cmaes`. Reproducible by ``settings.seed``."""
+    settings = GeneticSettings() if settings is None else settings
+    if not isinstance(settings, GeneticSettings):
+        raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
+    search = SearchRun(objective, settings.penalty_fraction, **options)
+    lower, upper = search.lower, search.upper
+    span = np.where(upper > lower, upper - lower, 1.0)
+    best_z = np.clip((np.asarray(initial, dtype=float)[0] - lower) / span, 0.0, 1.0)
+    best_key = (True, math.inf)  # (infeasible?, cost or violation): lower is better
+    budget = settings.population_size * settings.generations
+    rng = np.random.default_rng(settings.seed)
+    pending = []
+    while search.evaluations < budget and not search.stop_requested():
+        strategy = CmaStrategy(best_z, sigma, POPULATION)
+        while search.evaluations < budget and not search.stop_requested():
+            z = strategy.ask(rng)[: budget - search.evaluations]
+            x = np.clip(lower + span * reflect(z), lower, upper)
+            evaluation = search.evaluate(x)
+            search.archive.add(x, evaluation)
+            pending.append(evaluation)
+            done = search.evaluations
+            if done >= (len(search.history) + 1) * settings.population_size or done >= budget:
+                search.record(joined(pending))
+                pending = []
+            keys = feasibility_keys(evaluation)
+            k = int(np.argmin(keys))
+            ok = bool(usable(evaluation)[k])
+            violation = getattr(evaluation, "violation", None)
+            value = evaluation.cost[k] if ok or violation is None else violation[k]
+            if (not ok, float(value)) < best_key:
+                best_key, best_z = (not ok, float(value)), reflect(z[k])
+            if len(x) < strategy.lam:
+                break
+            strategy.tell(z, keys)
+            if strategy.converged():
+                break
+    if pending:  # cancelled between records
+        search.record(joined(pending), announce=False)
+    return search.result()
+
+
 __all__ = [
+    "LOCAL_SIGMA",
     "POPULATION",
     "SIGMA",
     "CmaStrategy",
     "feasibility_keys",
     "reflect",
     "run_generations",
+    "run_local_cmaes",
     "run_seeded_cmaes",
 ]

@@ -175,6 +175,11 @@ METHOD_OPTIMIZERS = {"paper": "genetic", "general": "genetic"}
 # run_local_cmaes); it is not a key of OPTIMIZERS (it needs that motion).
 LOCAL = "local cmaes"
 
+# The motions a LOCAL retry may refine: the least-violating motion of all earlier searches,
+# or the first search's own closest (another basin when a later search came closer).
+CLOSEST = "closest"
+FIRST = "first"
+
 
 @dataclass(frozen=True)
 class Retry:
@@ -183,13 +188,15 @@ class Retry:
     optimizer: a key of OPTIMIZERS, None for the other of the GA and CMA-ES than the
     first search's, or :data:`LOCAL`; shape_terms: bumps per encoded joint of its genome;
     budget: its evaluations in multiples of ``scenario.ga``'s; seed_offset: added to
-    ``ga.seed``.
+    ``ga.seed``; start (LOCAL only): the motion it refines, :data:`CLOSEST` (the
+    least-violating of every earlier search) or :data:`FIRST` (the first search's).
     """
 
     optimizer: str | None
     shape_terms: int
     budget: int
     seed_offset: int
+    start: str = CLOSEST
 
 
 # The general method's retries, in order, while no search has found a feasible motion: the
@@ -204,13 +211,18 @@ class Retry:
 # (89, 122, 124, 134, 149 and 291; 136 not), seed 10 291 -> 295, every request planned
 # before with the same plan. Which requests they plan depends on the local runs' seeds and
 # step (CMA-ES is chaotic in its start): of the 16 both seeds left, offsets 2 to 4 planned
-# 8, offsets 5 to 7 at steps 0.1 / 0.05 / 0.03 9 / 9 / 10.
+# 8, offsets 5 to 7 at steps 0.1 / 0.05 / 0.03 9 / 9 / 10. Last, a local refinement of the
+# first search's own closest motion over 6 bumps (FIRST): another basin than the one the
+# later searches came closest in. Seed 10's request 142 (first search's closest 72.7, the
+# 6-bump GA's 53.2, refined to 3.1 and no further) plans from it at seed offsets 5, 8
+# and 9 (0.21 left at 10); the 9-bump refinement of the same start did not (63 to 66).
 RETRIES = (
     Retry(None, SHAPE_TERMS, 1, 0),
     Retry("genetic", 2 * SHAPE_TERMS, 2, 1),
     Retry(LOCAL, 3 * SHAPE_TERMS, 2, 5),
     Retry(LOCAL, 2 * SHAPE_TERMS, 2, 6),
     Retry(LOCAL, SHAPE_TERMS, 2, 7),
+    Retry(LOCAL, 2 * SHAPE_TERMS, 2, 8, FIRST),
 )
 
 
@@ -332,6 +344,7 @@ def _retry(
     any)."""
     searched, cut_short = [], False
     closest = (*problem.closest, problem.general)  # over every genome searched so far
+    starts = {FIRST: closest}
     for retry in retries:
         if hooks["should_stop"] is not None and hooks["should_stop"]():
             cut_short = True
@@ -341,9 +354,10 @@ def _retry(
             problem.set_shape_terms(retry.shape_terms)
         initial = None
         if name == LOCAL:
-            if closest[1] is None:
+            start = starts.get(retry.start, closest)
+            if start[1] is None:
                 continue
-            initial = problem.general.fitted(closest[1], closest[2])[None, :]
+            initial = problem.general.fitted(start[1], start[2])[None, :]
         ga = scenario.ga
         budget = ga.generations * retry.budget
         ga = replace(ga, seed=ga.seed + retry.seed_offset, generations=budget)

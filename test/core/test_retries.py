@@ -14,8 +14,17 @@ import dataclasses
 import numpy as np
 import pytest
 
+from mobman_ros.core import planner
 from mobman_ros.core.failures import FailureKind
-from mobman_ros.core.planner import LOCAL, RETRIES, Retry, plan_scenario, publication_problems
+from mobman_ros.core.planner import (
+    CLOSEST,
+    FIRST,
+    LOCAL,
+    RETRIES,
+    Retry,
+    plan_scenario,
+    publication_problems,
+)
 from mobman_ros.core.problem import PlanningProblem
 from mobman_ros.core.scenario import load_scenario
 from support.scenes import box_on_the_neutral_path
@@ -92,6 +101,35 @@ def test_the_default_retries_search_otherwise_then_richer_then_refine_the_closes
     assert richer.shape_terms > other.shape_terms and richer.budget > 1
     assert local and all(retry.optimizer == LOCAL for retry in local)
     assert len({retry.seed_offset for retry in RETRIES}) == len(RETRIES)
+    # the global closest is refined first; the first search's own closest last
+    assert [retry.start for retry in local] == [CLOSEST] * (len(local) - 1) + [FIRST]
+
+
+def test_a_first_start_refines_the_first_searchs_closest_not_a_later_closer_one(boxed, monkeypatch):
+    problem = PlanningProblem(boxed)
+    plan_scenario(boxed, problem=problem, retries=())
+    first_violation, first_closest = problem.closest
+    starts = []
+    search = planner._search
+
+    def recording(problem, scenario, optimizer, hooks, initial=None):
+        if optimizer == LOCAL:
+            starts.append((problem.general.terms, initial[0].copy()))
+        return search(problem, scenario, optimizer, hooks, initial)
+
+    monkeypatch.setattr(planner, "_search", recording)
+    retries = (
+        Retry("genetic", shape_terms=3, budget=30, seed_offset=1),  # comes closer
+        Retry(LOCAL, shape_terms=3, budget=1, seed_offset=2),
+        Retry(LOCAL, shape_terms=3, budget=1, seed_offset=3, start=FIRST),
+    )
+    fresh = PlanningProblem(boxed)
+    plan_scenario(boxed, problem=fresh, retries=retries)
+    (_, closest_start), (terms, first_start) = starts
+    assert terms == 3
+    # the same genome: the fit is the motion itself
+    np.testing.assert_allclose(first_start, first_closest, atol=1e-12)
+    assert not np.allclose(closest_start, first_closest)
 
 
 def test_a_genome_fitted_to_its_own_genes_is_those_genes(boxed):

@@ -216,6 +216,8 @@ class Retry:
 # later searches came closest in. Seed 10's request 142 (first search's closest 72.7, the
 # 6-bump GA's 53.2, refined to 3.1 and no further) plans from it at seed offsets 5, 8
 # and 9 (0.21 left at 10); the 9-bump refinement of the same start did not (63 to 66).
+# Measured: seed 10 295 -> 296 of 300, seeds 9 and 11 unchanged at 299 and 297 (the same
+# requests fail: it runs after every other retry found nothing).
 RETRIES = (
     Retry(None, SHAPE_TERMS, 1, 0),
     Retry("genetic", 2 * SHAPE_TERMS, 2, 1),

@@ -185,6 +185,31 @@ def feasibility_keys(evaluation) -> np.ndarray:
     return keys
 
 
+def _batch(
+    search: SearchRun,
+    strategy: CmaStrategy,
+    rng: np.random.Generator,
+    budget: int,
+    settings: GeneticSettings,
+    pending: list,
+) -> tuple[np.ndarray, np.ndarray, object]:
+    """One batch of a run: the strategy's samples z (box units, cut to the budget left), their
+    parameters x in the search's box, evaluated and archived. The evaluation joins
+    ``pending`` (modified in place), which becomes a history record (and is emptied) each time
+    the evaluations pass a multiple of ``settings.population_size``, or at the budget."""
+    z = strategy.ask(rng)[: budget - search.evaluations]
+    lower, upper = search.lower, search.upper
+    x = np.clip(lower + np.where(upper > lower, upper - lower, 1.0) * reflect(z), lower, upper)
+    evaluation = search.evaluate(x)
+    search.archive.add(x, evaluation)
+    pending.append(evaluation)
+    done = search.evaluations
+    if done >= (len(search.history) + 1) * settings.population_size or done >= budget:
+        search.record(joined(pending))
+        pending.clear()
+    return z, x, evaluation
+
+
 def run_seeded_cmaes(
     objective: Objective,
     settings: GeneticSettings | None = None,
@@ -219,16 +244,9 @@ def run_seeded_cmaes(
         strategy = CmaStrategy(mean, SIGMA, POPULATION)
         length = run_generations(lower.size)
         while search.evaluations < budget and not search.stop_requested():
-            z = strategy.ask(rng)[: budget - search.evaluations]
-            x = np.clip(lower + span * reflect(z), lower, upper)
-            evaluation = search.evaluate(x)
-            search.archive.add(x, evaluation)
+            z, x, evaluation = _batch(search, strategy, rng, budget, settings, pending)
             found = found or bool(usable(evaluation).any())
-            pending.append(evaluation)
             done = search.evaluations
-            if done >= (len(search.history) + 1) * settings.population_size or done >= budget:
-                search.record(joined(pending))
-                pending = []
             if len(x) < strategy.lam:
                 break
             strategy.tell(z, feasibility_keys(evaluation))
@@ -273,15 +291,7 @@ def run_local_cmaes(
     while search.evaluations < budget and not search.stop_requested():
         strategy = CmaStrategy(best_z, sigma, POPULATION)
         while search.evaluations < budget and not search.stop_requested():
-            z = strategy.ask(rng)[: budget - search.evaluations]
-            x = np.clip(lower + span * reflect(z), lower, upper)
-            evaluation = search.evaluate(x)
-            search.archive.add(x, evaluation)
-            pending.append(evaluation)
-            done = search.evaluations
-            if done >= (len(search.history) + 1) * settings.population_size or done >= budget:
-                search.record(joined(pending))
-                pending = []
+            z, x, evaluation = _batch(search, strategy, rng, budget, settings, pending)
             keys = feasibility_keys(evaluation)
             k = int(np.argmin(keys))
             ok = bool(usable(evaluation)[k])

@@ -185,6 +185,21 @@ def feasibility_keys(evaluation) -> np.ndarray:
     return keys
 
 
+def _begin(
+    objective: Objective, settings: GeneticSettings | None, options: RunOptions
+) -> tuple[GeneticSettings, SearchRun, np.ndarray, int, np.random.Generator]:
+    """A run's start: its settings (the defaults for None; SettingsError for another type),
+    its bookkeeping, the box's width per parameter (1 where the box is flat), its budget
+    of evaluations and its generator seeded by ``settings.seed``."""
+    settings = GeneticSettings() if settings is None else settings
+    if not isinstance(settings, GeneticSettings):
+        raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
+    search = SearchRun(objective, settings.penalty_fraction, **options)
+    span = np.where(search.upper > search.lower, search.upper - search.lower, 1.0)
+    budget = settings.population_size * settings.generations
+    return settings, search, span, budget, np.random.default_rng(settings.seed)
+
+
 def _batch(
     search: SearchRun,
     strategy: CmaStrategy,
@@ -223,15 +238,9 @@ def run_seeded_cmaes(
     record each time the evaluations pass a multiple of ``population_size`` (at most one a
     batch; a GA generation's worth, so both count ``generations`` alike), each passed to
     ``on_generation``; ``keep``: size of the candidate archive."""
-    settings = GeneticSettings() if settings is None else settings
-    if not isinstance(settings, GeneticSettings):
-        raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
-    search = SearchRun(objective, settings.penalty_fraction, **options)
-    lower, upper = search.lower, search.upper
-    span = np.where(upper > lower, upper - lower, 1.0)
+    settings, search, span, budget, rng = _begin(objective, settings, options)
+    lower = search.lower
     seeds = [] if initial is None else [np.asarray(s, dtype=float) for s in initial]
-    budget = settings.population_size * settings.generations
-    rng = np.random.default_rng(settings.seed)
     runs, found = 0, False
     pending = []  # batches not yet in the history
     while search.evaluations < budget and not search.cancelled:
@@ -277,16 +286,9 @@ def run_local_cmaes(
     nearly clear of an obstacle clear of it (the general method's last retries,
     :data:`mobman_ros.core.planner.RETRIES`). History, ``should_stop``, ``on_generation`` and
     ``keep`` as in :func:`run_seeded_cmaes`. Reproducible by ``settings.seed``."""
-    settings = GeneticSettings() if settings is None else settings
-    if not isinstance(settings, GeneticSettings):
-        raise SettingsError(f"settings must be GeneticSettings, got {type(settings).__name__}")
-    search = SearchRun(objective, settings.penalty_fraction, **options)
-    lower, upper = search.lower, search.upper
-    span = np.where(upper > lower, upper - lower, 1.0)
-    best_z = np.clip((np.asarray(initial, dtype=float)[0] - lower) / span, 0.0, 1.0)
+    settings, search, span, budget, rng = _begin(objective, settings, options)
+    best_z = np.clip((np.asarray(initial, dtype=float)[0] - search.lower) / span, 0.0, 1.0)
     best_key = (True, math.inf)  # (infeasible?, cost or violation): lower is better
-    budget = settings.population_size * settings.generations
-    rng = np.random.default_rng(settings.seed)
     pending = []
     while search.evaluations < budget and not search.stop_requested():
         strategy = CmaStrategy(best_z, sigma, POPULATION)

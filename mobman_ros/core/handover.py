@@ -10,12 +10,16 @@ the plan first runs a smooth blend, the quintic of eqs 29-39 in each coordinate
 (:func:`~mobman_ros.core.ee_paths.join_coefficients`), from where the end effector is,
 with its velocity and acceleration, onto the path's first point, where the path starts as
 requested (from rest, its stamps shifted); position, velocity and acceleration are
-continuous at both ends of the join. The join takes :func:`join_duration` seconds,
-added to the path's time. The paper's method keeps its old join: the current end-effector
-position is prefixed to the path, and its cubic spline turns a corner there.
+continuous at both ends of the join. The join takes :func:`join_duration` seconds, rounded
+up to a whole ``output_dt`` (:func:`on_sample_grid`: its end, where the jerk steps, is then
+a published sample), added to the path's time. The paper's method keeps its old join: the
+current end-effector position is prefixed to the path, and its cubic spline turns a corner
+there.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -76,6 +80,16 @@ def join_duration(start: tuple[np.ndarray, np.ndarray, np.ndarray], proper: Smoo
     if not np.any(speed_ok):
         return float(durations[int(np.argmin(speeds))])
     return float(durations[int(np.argmin(np.where(speed_ok, accelerations, np.inf)))])
+
+
+def on_sample_grid(duration: float, template: Scenario) -> float:
+    """``duration`` (s) rounded up to a whole number of the template's ``output_dt``: the
+    join's end, where the joined path is continuous only to its acceleration (its jerk
+    steps), then falls on a published sample, so the samples resolve the motion on both
+    sides of it (a step inside a sample interval is a kink the interval's quintic cannot
+    follow: 5 to 9 % of the arm yaw's peak acceleration, README, Benchmarks 6e)."""
+    step = template.output_dt
+    return math.ceil(duration / step - 1e-9) * step
 
 
 def _join_peaks(
@@ -144,7 +158,7 @@ def scenario_from_state(
         proper_times = None if times is None else times - times[0]
         proper_duration = duration if times is None else float(proper_times[-1])
         proper = SmoothPath(points, proper_duration, proper_times, np.zeros(3), np.zeros(3))
-        join = join_duration((here, velocity, acceleration), proper)
+        join = on_sample_grid(join_duration((here, velocity, acceleration), proper), template)
         points = np.vstack((here, points))
         if times is not None:
             times = np.concatenate(([0.0], join + proper_times))

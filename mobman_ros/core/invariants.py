@@ -9,9 +9,12 @@ Derivatives: ``qd`` and ``qdd`` must be the true derivatives of the plan's motio
 motion itself (``resample``: times -> q, qd, qdd, e.g. the planning problem's sampler), the
 plan's rows must be the motion's at the plan's times, and the motion's rates must agree with
 central differences of its positions on a resampling at ``output_dt / RESAMPLE_FACTOR``
-(where a difference can tell: its error is second order in that spacing even at a spline
-knot), and the samples must resolve the motion: their quintic interpolation (eqs 29-39 per
-interval, what a follower such as the fake robot executes) keeps ``qd`` and ``qdd`` within
+(where a difference can tell: its error is second order in that spacing at a knot of the
+C4 path; at a *join knot*, where the path is continuous only to its acceleration and its
+jerk steps, a central difference is first order, so the differences there are taken on
+each side of it, never across: :func:`piecewise_gradient`), and the samples must resolve
+the motion: their quintic interpolation (eqs 29-39 per interval, what a follower such as
+the fake robot executes) keeps ``qd`` and ``qdd`` within
 RESOLUTION_FRACTION of their peak on that resampling (our addition to MODEL.md: a motion that
 wiggles between samples is exact but cannot be executed from them). Without the motion (a
 plan read from a file), the rows are checked by integral
@@ -69,6 +72,7 @@ def plan_violations(
     resample: Resample | None = None,
     start_rates: tuple[np.ndarray, np.ndarray] | None = None,
     stop_early: bool = False,
+    join_knots: tuple[float, ...] = (),
 ) -> list[str]:
     """Every MODEL.md invariant that ``plan`` breaks, as readable lines.
 
@@ -79,7 +83,9 @@ def plan_violations(
     module docstring; None: integral forms at the plan's spacing); start_rates: ``(qd, qdd)``
     (6,) each, the running plan's rates at a handover, which the plan must start with;
     stop_early: skip the resampled derivative checks (the costly ones) when another invariant
-    is already broken (a publication gate needs one reason, not all).
+    is already broken (a publication gate needs one reason, not all); join_knots: times (s)
+    where the motion's jerk may step (the end of the general method's join), which the
+    central differences do not straddle (module docstring).
     """
     problems: list[str] = []
     t, q, qd, qdd, tau = plan.t, plan.q, plan.qd, plan.qdd, plan.tau
@@ -116,7 +122,7 @@ def plan_violations(
     if resample is None:
         problems += _integral_derivatives(plan)
     elif not (stop_early and problems):
-        problems += _resampled_derivatives(plan, resample)
+        problems += _resampled_derivatives(plan, resample, join_knots)
     return problems
 
 
@@ -200,7 +206,39 @@ def _worst(
     ]
 
 
-def _resampled_derivatives(plan: Plan, resample: Resample) -> list[str]:
+def piecewise_gradient(
+    value: np.ndarray, times: np.ndarray, knots: tuple[float, ...] = ()
+) -> tuple[np.ndarray, np.ndarray]:
+    """Second-order differences of ``value`` (S, ...) over ``times`` (S,) that never straddle a
+    knot: central inside each piece between knots, one-sided at a piece's ends.
+
+    Returns ``(before, after)``, equal except at a sample within 1e-9 s of a knot, which
+    ends the piece before the knot (``before``: its backward difference) and starts the
+    one after it (``after``: its forward difference). A knot with fewer than 3 samples on
+    either side is not cut at.
+    """
+    cuts = []
+    for knot in sorted(float(k) for k in knots):
+        last = int(np.searchsorted(times, knot + 1e-9, side="right")) - 1
+        on = last >= 0 and abs(times[last] - knot) <= 1e-9
+        first = last if on else last + 1
+        if last >= 2 and times.size - first >= 3 and (not cuts or first >= cuts[-1][0] + 2):
+            cuts.append((last, first))
+    before, after = np.empty(value.shape), np.empty(value.shape)
+    start, shared = 0, False
+    for last, first in [*cuts, (times.size - 1, times.size)]:
+        piece = slice(start, last + 1)
+        g = np.gradient(value[piece], times[piece], axis=0, edge_order=2)
+        after[piece] = g
+        skip = 1 if shared else 0  # a sample on the knot keeps the piece before's difference
+        before[start + skip : last + 1] = g[skip:]
+        shared, start = first == last, first
+    return before, after
+
+
+def _resampled_derivatives(
+    plan: Plan, resample: Resample, join_knots: tuple[float, ...] = ()
+) -> list[str]:
     """The plan's rows are the motion's, and the motion's rates are its true derivatives."""
     t = plan.t
     rows = {"q": plan.q, "qd": plan.qd, "qdd": plan.qdd}
@@ -215,8 +253,9 @@ def _resampled_derivatives(plan: Plan, resample: Resample) -> list[str]:
     q, qd, qdd = resample(fine)
     milliseconds = spacing / RESAMPLE_FACTOR * 1e3
     for name, value, rate in (("qd", q, qd), ("qdd", qd, qdd)):
-        numeric = np.gradient(value, fine, axis=0, edge_order=2)
-        error = (np.abs(numeric - rate) / _scale(rate))[1:-1]
+        before, after = piecewise_gradient(value, fine, join_knots)
+        departure = np.maximum(np.abs(before - rate), np.abs(after - rate))
+        error = (departure / _scale(rate))[1:-1]
         against = f"the derivative of the motion (central differences at {milliseconds:.3g} ms)"
         problems += _worst(plan, name, error, fine[1:-1], against, DERIVATIVE_FRACTION)
     # rates only: positions differ between grids by the platform's second-order stepping,

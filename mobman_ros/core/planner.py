@@ -137,10 +137,17 @@ def publication_problems(
         resample=motion_of(problem, np.asarray(plan.metrics["parameters"], dtype=float)),
         start_rates=start_rates,
         stop_early=True,
+        join_knots=join_knots(problem.scenario),
     )
     if not plan.metrics["feasible"] and not problems:
         problems.append("a sample fails the feasibility checks")
     return problems
+
+
+def join_knots(scenario: Scenario) -> tuple[float, ...]:
+    """Where the scenario's path is continuous only to its acceleration: the end of the
+    general method's join (its jerk steps there), s; none without a join."""
+    return (scenario.join_duration,) if scenario.join_duration > 0.0 else ()
 
 
 # Candidates the optimizer keeps for the sampled checks, and how many of them are tried.

@@ -72,3 +72,20 @@ def test_one_request_is_the_same_as_in_the_whole_draw():
         assert a.keys() == b.keys()
         for key in a:
             np.testing.assert_equal(a[key], b[key])
+
+
+def test_a_joined_timed_path_is_published_as_searched_with_its_join_end_on_a_sample():
+    """Requests 116, 138 and 167 join a timed path whose jerk at its first stamp is 100 to
+    260 m/s^3, so the joined path's jerk steps at the join's end. While that end fell inside
+    a sample interval the publication check rejected each search's best there (the samples
+    did not resolve the kink, and central differences straddled it); now the join's end is
+    a published sample and the search's best is the plan."""
+    for index in (116, 138, 167):
+        scenario = robustness.request(index).scenario
+        steps = scenario.join_duration / scenario.output_dt
+        assert scenario.join_duration > 0.0 and abs(steps - round(steps)) < 1e-9
+        problem = PlanningProblem(scenario)
+        result = plan_scenario(scenario, problem=problem, retries=())
+        assert result.feasible and result.rejected == 0, (index, result.message)
+        assert np.min(np.abs(result.plan.t - scenario.join_duration)) < 1e-9
+        assert publication_problems(problem, result.plan) == []

@@ -20,7 +20,7 @@ import pytest
 from mobman_ros.core.dynamics import actuator_torques
 from mobman_ros.core.errors import ScenarioError
 from mobman_ros.core.geometry import ObstacleSet
-from mobman_ros.core.invariants import plan_violations
+from mobman_ros.core.invariants import piecewise_gradient, plan_violations
 from mobman_ros.core.kinematics import forward_kinematics
 from mobman_ros.core.plan import Plan
 from mobman_ros.core.planner import plan_scenario
@@ -475,3 +475,37 @@ def test_samples_that_do_not_resolve_the_motion_are_caught(reference):
     problems = violations(reference, plan, resample=wiggling)
     assert problems and all("the samples do not resolve it" in p for p in problems), problems
     assert any(p.startswith("qdd[theta4]") for p in problems)
+
+
+# ------------------------------------------------------------------ differences at a join knot
+
+
+@pytest.mark.parametrize("knot", [0.5, 0.505, 0.2345])
+def test_differences_taken_on_each_side_of_a_knot_are_exact_where_central_ones_are_not(knot):
+    """A rate whose own second derivative steps at a knot (the joined path's jerk at the join's
+    end): a central difference across the knot is off by h/4 times the step, first order;
+    the one-sided differences on each side are exact for these quadratics."""
+    t = np.linspace(0.0, 1.0, 201)
+    left = t < knot
+    value = np.where(left, t**2, knot**2 + 2 * knot * (t - knot) + 2 * (t - knot) ** 2)
+    rate = np.where(left, 2 * t, 2 * knot + 4 * (t - knot))
+    h = t[1] - t[0]
+    central = np.gradient(value, t, edge_order=2)
+    if knot in t:  # on a sample: the central difference there is off by h/4 x the step of 2
+        assert np.max(np.abs(central - rate)) == pytest.approx(h / 4 * 2, rel=1e-6)
+    before, after = piecewise_gradient(value, t, (knot,))
+    np.testing.assert_allclose(before, rate, atol=1e-10)
+    np.testing.assert_allclose(after, rate, atol=1e-10)
+    k = int(np.argmin(np.abs(t - knot)))
+    if abs(t[k] - knot) < 1e-12:  # a sample on the knot: backward and forward differences
+        assert before[k] == pytest.approx(after[k])  # the rate is continuous there
+
+
+def test_without_knots_the_differences_are_central():
+    t = np.linspace(0.0, 2.0, 41)
+    value = np.sin(t)[:, None] * np.array([1.0, 2.0])
+    before, after = piecewise_gradient(value, t)
+    np.testing.assert_array_equal(before, np.gradient(value, t, axis=0, edge_order=2))
+    np.testing.assert_array_equal(after, before)
+    # a knot with fewer than 3 samples on one side is not cut at
+    np.testing.assert_array_equal(piecewise_gradient(value, t, (0.04,))[0], before)

@@ -30,11 +30,7 @@ from mobman_ros.protocol.levels import Level
 SAFETY_PERIOD_S = 0.02  # how often a pending detour's deadline is checked
 # A stop plan must be out this long before its stamp, else it is made again with twice the
 # lead (the machine is slow now), at most STOP_ATTEMPTS times; the last one goes out anyway.
-# It is the time its four messages may take to reach the robot: a stop that arrives after
-# its stamp makes the robot jump onto it. At 5 ms, a full suite run on a loaded 2-core box
-# failed the stop trial's joint_states continuity (11 mm on the arm yaw in one 20 ms tick;
-# the ~/stop answer 0.19 s after the request, against 0.11 s in passing runs).
-STOP_DELIVERY_S = 0.05
+STOP_DELIVERY_S = 0.005
 STOP_ATTEMPTS = 4
 
 

@@ -6,9 +6,6 @@ the single-threaded one to the bit (each individual's arithmetic is its own). Th
 time per request is about 70 % in the general method's kernel (README, Benchmarks 6c), so on
 the 2 cores of our reference machine two threads cut a request's wall time by about a third.
 
-The workers run at a lower priority (:data:`WORKER_NICENESS`): the calling thread's block
-runs at its own, the others in cycles nothing else on the machine wants.
-
 How many threads: the cores in this process's affinity mask (``os.sched_getaffinity``), so
 a process pinned to one core (``make bench``'s single-core rows, ``taskset -c 1``) runs one;
 the environment variable :data:`THREADS_VARIABLE` overrides it (``1``: no threads).
@@ -49,34 +46,13 @@ def usable_threads() -> int:
     return max(1, len(os.sched_getaffinity(0)))
 
 
-# The pool's workers run at this niceness (Linux: per thread) above the process's own: they
-# take the cores the rest of the machine leaves idle, and yield them to a node's executor,
-# the fake robot's control loop or a recorder (a full suite run failed a stop trial's
-# timing with them at the same priority as everything else).
-WORKER_NICENESS = 10
-
-
-def _yield_to_others() -> None:
-    """Lower the calling worker thread's scheduling priority by WORKER_NICENESS (where the
-    system allows it per thread; elsewhere nothing changes)."""
-    try:
-        tid = threading.get_native_id()
-        os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + WORKER_NICENESS)
-    except (AttributeError, OSError):
-        pass
-
-
 def _workers(count: int) -> ThreadPoolExecutor:
     """The shared pool, with at least ``count`` workers (made on first use)."""
     global _pool, _pool_size, _pool_pid
     with _pool_lock:
         if _pool is None or _pool_size < count or _pool_pid != os.getpid():
             old = _pool if _pool_pid == os.getpid() else None
-            _pool = ThreadPoolExecutor(
-                max_workers=count,
-                thread_name_prefix="mobman-population",
-                initializer=_yield_to_others,
-            )
+            _pool = ThreadPoolExecutor(max_workers=count, thread_name_prefix="mobman-population")
             _pool_size, _pool_pid = count, os.getpid()
             if old is not None:
                 old.shutdown(wait=False)

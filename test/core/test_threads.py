@@ -110,21 +110,3 @@ def test_a_forked_child_gets_a_pool_of_its_own(monkeypatch):
         time.sleep(0.05)
     os.kill(pid, 9)
     pytest.fail("the forked child's split evaluation did not finish in 60 s")
-
-
-@pytest.mark.skipif(not hasattr(os, "getpriority"), reason="no per-thread priorities here")
-def test_the_pools_workers_yield_to_the_rest_of_the_machine(monkeypatch):
-    """The caller's block runs at its own priority, the workers' at WORKER_NICENESS lower."""
-    monkeypatch.setenv(threads.THREADS_VARIABLE, "2")
-    seen: dict[str, int] = {}
-
-    def run(rows: np.ndarray) -> tuple[np.ndarray, ...]:
-        tid = threading.get_native_id()
-        seen[threading.current_thread().name] = os.getpriority(os.PRIO_PROCESS, tid)
-        return (rows[:, 0],)
-
-    threads.by_row_blocks(run, np.zeros((20, 1)))
-    own = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
-    workers = [nice for name, nice in seen.items() if name.startswith("mobman-population")]
-    assert seen[threading.current_thread().name] == own
-    assert workers and all(nice == min(own + threads.WORKER_NICENESS, 19) for nice in workers)

@@ -77,10 +77,19 @@ def main(argv: list[str] | None = None) -> int:
         if 6 in rows:
             count = args.requests or (12 if quick else robustness.COUNT)
             results["robustness"] = robustness.measure(count)
-    if 6 in rows and threads.usable_threads() > 1:
-        # the default planner as the node runs it: a population split over every core
-        label = f"general, {threads.usable_threads()} threads (every core)"
-        block = robustness.measure(count, methods=("general",))
+    cores = len(os.sched_getaffinity(0))
+    if 6 in rows and cores > 1:
+        # the default planner with a population split over every core (MOBMAN_ROS_THREADS)
+        label = f"general, {cores} threads (every core)"
+        before = os.environ.get(threads.THREADS_VARIABLE)
+        os.environ[threads.THREADS_VARIABLE] = str(cores)
+        try:
+            block = robustness.measure(count, methods=("general",))
+        finally:
+            if before is None:
+                os.environ.pop(threads.THREADS_VARIABLE)
+            else:
+                os.environ[threads.THREADS_VARIABLE] = before
         results["robustness"]["methods"][label] = block["methods"]["general"]
     if 5 in rows:
         results["node_latency"] = node.measure()

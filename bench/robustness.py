@@ -36,9 +36,9 @@ Per method: counts, planning time (median, p95), the torque step at handovers (l
 rejected the search's best, and the published cost against eq 21 recomputed by the
 trapezoid rule over the published samples.
 
-**Cores.** ``make bench`` runs every row on one core, so these rows evaluate a population on
-one thread; ``python -m bench`` then plans the requests once more with the default method
-outside that pin, as the planner node does: a population's rows split over every core
+**Cores.** ``make bench`` runs every row on one core, with one thread (the default);
+``python -m bench`` then plans the requests once more with the default method outside that
+pin and ``MOBMAN_ROS_THREADS`` set to the cores: a population's rows split over every core
 (:mod:`mobman_ros.core.threads`, the same plans to the bit), the row "general, N threads".
 """
 

@@ -1,4 +1,4 @@
-"""Running a compiled population kernel on every core this process may use.
+"""Running a compiled population kernel on several cores (opt-in: MOBMAN_ROS_THREADS).
 
 The compiled kernels (:mod:`mobman_ros.core.kernels`) evaluate a population one individual
 at a time and release the GIL, so blocks of rows can run at once in threads: the result is
@@ -6,9 +6,10 @@ the single-threaded one to the bit (each individual's arithmetic is its own). Th
 time per request is about 70 % in the general method's kernel (README, Benchmarks 6c), so on
 the 2 cores of our reference machine two threads cut a request's wall time by about a third.
 
-How many threads: the cores in this process's affinity mask (``os.sched_getaffinity``), so
-a process pinned to one core (``make bench``'s single-core rows, ``taskset -c 1``) runs one;
-the environment variable :data:`THREADS_VARIABLE` overrides it (``1``: no threads).
+How many threads: :data:`THREADS_VARIABLE` (``MOBMAN_ROS_THREADS=2``); unset, one: the planner then
+uses one core, as before this module, and leaves the others to the nodes beside it (with
+the threads on by default, fresh-clone suite runs failed timing checks of the safety and
+replan-storm stress tests: README, Benchmarks 6e).
 """
 
 from __future__ import annotations
@@ -20,8 +21,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-# Sets the threads a population evaluation may use (a positive integer); unset: every core
-# of the process's affinity mask.
+# Sets the threads a population evaluation may use (a positive integer); unset: one.
 THREADS_VARIABLE = "MOBMAN_ROS_THREADS"
 # Fewest rows worth a thread of their own: a thread's hand-off costs about 20 us, an
 # individual of the general method 25 to 90 us (README, Benchmarks 2).
@@ -36,14 +36,13 @@ Arrays = tuple[np.ndarray, ...]
 
 
 def usable_threads() -> int:
-    """Threads a population evaluation may use: THREADS_VARIABLE, else the process's cores."""
+    """Threads a population evaluation may use: THREADS_VARIABLE, 1 when unset or not a
+    positive integer."""
     given = os.environ.get(THREADS_VARIABLE, "").strip()
-    if given:
-        try:
-            return max(1, int(given))
-        except ValueError:
-            return 1
-    return max(1, len(os.sched_getaffinity(0)))
+    try:
+        return max(1, int(given)) if given else 1
+    except ValueError:
+        return 1
 
 
 def _workers(count: int) -> ThreadPoolExecutor:

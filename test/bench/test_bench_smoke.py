@@ -10,13 +10,13 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import os
 
 import numpy as np
 import pytest
 
 from bench import node
 from bench.__main__ import main
-from mobman_ros.core import threads
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_robustness_row_classes_every_request(tmp_path):
     if general["planned"]:
         assert general["cost_mismatch_max"] < 1e-9  # published cost = eq 21 over its samples
     threaded = [m for name, m in block["methods"].items() if "threads" in name]
-    if threads.usable_threads() > 1:  # planned again on every core: the same plans
+    if len(os.sched_getaffinity(0)) > 1:  # planned again on every core: the same plans
         assert len(threaded) == 1
         assert threaded[0]["costs"] == general["costs"]
         assert threaded[0]["failures"] == general["failures"]

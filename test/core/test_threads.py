@@ -69,11 +69,11 @@ def test_blocks_run_on_other_threads_in_row_order(monkeypatch):
     assert any(name.startswith("mobman-population") for name in names)  # the pool the rest
 
 
-def test_thread_count_follows_the_environment_and_the_affinity(monkeypatch):
+def test_thread_count_follows_the_environment_only(monkeypatch):
     monkeypatch.delenv(threads.THREADS_VARIABLE, raising=False)
-    monkeypatch.setattr(threads.os, "sched_getaffinity", lambda pid: {1})
-    assert threads.usable_threads() == 1
     monkeypatch.setattr(threads.os, "sched_getaffinity", lambda pid: {0, 1})
+    assert threads.usable_threads() == 1  # opt-in: one thread unless asked
+    monkeypatch.setenv(threads.THREADS_VARIABLE, "2")
     assert threads.usable_threads() == 2
     monkeypatch.setenv(threads.THREADS_VARIABLE, "1")
     assert threads.usable_threads() == 1

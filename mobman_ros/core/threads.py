@@ -2,9 +2,10 @@
 
 The compiled kernels (:mod:`mobman_ros.core.kernels`) evaluate a population one individual
 at a time and release the GIL, so blocks of rows can run at once in threads: the result is
-the single-threaded one to the bit (each individual's arithmetic is its own). The planner's
-time per request is about 70 % in the general method's kernel (README, Benchmarks 6c), so on
-the 2 cores of our reference machine two threads cut a request's wall time by about a third.
+the single-threaded one to the bit (each individual's arithmetic is its own). On the 2 cores
+of our reference machine two threads run the kernel 1.69 times faster and cut the median
+request's wall time by about a fifth (109 to 84 to 103 ms: the rest of a request is serial;
+README, Benchmarks 6e).
 
 How many threads: :data:`THREADS_VARIABLE` (``MOBMAN_ROS_THREADS=2``); unset, one: the planner then
 uses one core, as before this module, and leaves the others to the nodes beside it (with

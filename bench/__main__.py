@@ -79,8 +79,10 @@ def main(argv: list[str] | None = None) -> int:
             results["robustness"] = robustness.measure(count)
     cores = len(os.sched_getaffinity(0))
     if 6 in rows and cores > 1:
-        # the default planner with a population split over every core (MOBMAN_ROS_THREADS)
-        label = f"general, {cores} threads (every core)"
+        # the default planner as a library or mobman-plan runs it, outside the one-core pin:
+        # a population split over every core (core/threads; set explicitly, whatever
+        # MOBMAN_ROS_THREADS the caller has)
+        label = f"general, {cores} threads (every core: the default)"
         before = os.environ.get(threads.THREADS_VARIABLE)
         os.environ[threads.THREADS_VARIABLE] = str(cores)
         try:

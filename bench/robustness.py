@@ -36,10 +36,12 @@ Per method: counts, planning time (median, p95), the torque step at handovers (l
 rejected the search's best, and the published cost against eq 21 recomputed by the
 trapezoid rule over the published samples.
 
-**Cores.** ``make bench`` runs every row on one core, with one thread (the default);
+**Cores.** ``make bench`` runs every row pinned to one core, hence with one thread;
 ``python -m bench`` then plans the requests once more with the default method outside that
-pin and ``MOBMAN_ROS_THREADS`` set to the cores: a population's rows split over every core
-(:mod:`mobman_ros.core.threads`, the same plans to the bit), the row "general, N threads".
+pin, on every core as the library and ``mobman-plan`` do by default: a population's rows
+split over the cores (:mod:`mobman_ros.core.threads`, the same plans to the bit), the row
+"general, N threads". The planner node uses one thread unless its ``planning_threads``
+parameter says otherwise.
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@
     handover_delay: 1.0         # s: a plan replacing a moving one starts this long after asked
     handover_retries: 2
     search_retries: true        # search again when the first search finds no plan (general)
+    planning_threads: 1         # threads per search (0: every core); 1 leaves a core to the robot
     start_lead: 0.2             # s: a plan from rest starts this long after it is published
     replan_on_obstacles: true
     static_obstacles: ""        # Nav2 style "[[[x, y], [x, y], [x, y]], ...]" in frame_id

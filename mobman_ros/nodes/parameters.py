@@ -195,6 +195,13 @@ def planner_specs() -> list[ParameterSpec]:
             "(CMA-ES from the same seeds, then a GA over a richer genome; up to 4x the budget)",
         ),
         ParameterSpec(
+            "planning_threads",
+            1,
+            "threads a search's population evaluation may use (0: every core): 1 leaves the "
+            "other cores to the robot's controller and the nodes beside the planner",
+            (0, 256),
+        ),
+        ParameterSpec(
             "start_lead",
             0.2,
             "a plan from rest starts this long (s) after it is published",
@@ -276,6 +283,7 @@ class PlannerSettings:
     handover_delay: float
     handover_retries: int
     search_retries: bool
+    planning_threads: int
     start_lead: float
     replan_on_obstacles: bool
     static_obstacles: tuple[np.ndarray, ...]

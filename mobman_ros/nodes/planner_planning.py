@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from mobman_ros.core import kernels
+from mobman_ros.core import kernels, threads
 from mobman_ros.core.errors import PlanningInputError
 from mobman_ros.core.failures import FailureKind
 from mobman_ros.core.planner import RETRIES, PlanResult, plan_scenario
@@ -66,13 +66,15 @@ class PlannerPlanning:
             def stop(deadline: int | None = deadline) -> bool:
                 return should_stop() or (deadline is not None and self._now_ns() > deadline)
 
-            result = plan_scenario(
-                start.scenario,
-                on_generation=progress,
-                should_stop=stop,
-                problem=problem,
-                retries=RETRIES if settings.search_retries else (),
-            )
+            with threads.using(settings.planning_threads):
+                used_threads = threads.usable_threads()
+                result = plan_scenario(
+                    start.scenario,
+                    on_generation=progress,
+                    should_stop=stop,
+                    problem=problem,
+                    retries=RETRIES if settings.search_retries else (),
+                )
             if should_stop():
                 self._stopped(request)
                 return
@@ -94,7 +96,7 @@ class PlannerPlanning:
                     {"request": request.id, "attempt": attempt + 1},
                 )
                 continue
-            self._publish(request, start, result, settings)
+            self._publish(request, start, result, settings, used_threads)
             return
         self._fail(request, f"no plan ready before the handover in {attempts} attempt(s){last}")
 
@@ -130,8 +132,15 @@ class PlannerPlanning:
         return start
 
     def _publish(
-        self, request: Request, start: StartChoice, result: PlanResult, settings: PlannerSettings
+        self,
+        request: Request,
+        start: StartChoice,
+        result: PlanResult,
+        settings: PlannerSettings,
+        used_threads: int,
     ) -> None:
+        """Publish the plan (if its request is still the latest and the safety admits it)
+        and report it; ``used_threads``: those its search's evaluations used."""
         plan = result.plan
         assert plan is not None
         robot, frame = start.scenario.robot, settings.frame_id
@@ -163,12 +172,13 @@ class PlannerPlanning:
                 result,
                 len(scenario.obstacles),
                 scenario.via_points,
+                used_threads,
             )
         )
         self.get_logger().info(
             f"request {request.id}: plan {name} ({start.kind}), total torque "
             f"{metrics['total_torque']:.1f}, manipulability {metrics['manipulability_sum']:.3f}, "
-            f"{result.wall_time_s:.2f} s"
+            f"{result.wall_time_s:.2f} s on {used_threads} thread(s)"
         )
 
     def _fail(self, request: Request, reason: str) -> None:

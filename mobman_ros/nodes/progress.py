@@ -77,6 +77,7 @@ def published_record(
     result: PlanResult,
     obstacles: int,
     via_points: int,
+    threads: int,
 ) -> PlanPublished:
     """A published plan's outcome: where and when (s after publishing) it starts, its
     metrics, the search effort and the whole cost history."""
@@ -99,6 +100,7 @@ def published_record(
         wall_time_s=result.wall_time_s,
         obstacles=obstacles,
         via_points=via_points,
+        threads=threads,
         history_best_cost=tuple(float(r.best_cost) for r in history),
         history_mean_cost=tuple(float(r.mean_cost) for r in history),
         history_best_so_far=tuple(float(r.best_so_far) for r in history),

@@ -171,7 +171,8 @@ class PlanPublished(
     """A request's plan is out: its stamp text ``plan``, where it starts (``start``), how
     long after publishing it starts (``starts_in_s``, s), its figures, the search effort and
     the whole cost history (one entry per generation; nan where none was valid).
-    ``via_points`` and the histories are always given by the planner."""
+    ``via_points``, ``threads`` (those the search's population evaluation used) and the
+    histories are always given by the planner."""
 
     source: str
     plan: str
@@ -189,6 +190,7 @@ class PlanPublished(
     history_best_cost: tuple[float, ...] | None = None
     history_mean_cost: tuple[float, ...] | None = None
     history_best_so_far: tuple[float, ...] | None = None
+    threads: int | None = None
 
 
 @dataclass(frozen=True)

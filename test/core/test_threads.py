@@ -69,16 +69,39 @@ def test_blocks_run_on_other_threads_in_row_order(monkeypatch):
     assert any(name.startswith("mobman-population") for name in names)  # the pool the rest
 
 
-def test_thread_count_follows_the_environment_only(monkeypatch):
+def test_thread_count_follows_the_context_then_the_environment_then_the_affinity(monkeypatch):
     monkeypatch.delenv(threads.THREADS_VARIABLE, raising=False)
-    monkeypatch.setattr(threads.os, "sched_getaffinity", lambda pid: {0, 1})
-    assert threads.usable_threads() == 1  # opt-in: one thread unless asked
+    monkeypatch.setattr(threads.os, "sched_getaffinity", lambda pid: {0, 1, 5})
+    assert threads.usable_threads() == 3  # every core this process may run on
     monkeypatch.setenv(threads.THREADS_VARIABLE, "2")
     assert threads.usable_threads() == 2
-    monkeypatch.setenv(threads.THREADS_VARIABLE, "1")
-    assert threads.usable_threads() == 1
-    monkeypatch.setenv(threads.THREADS_VARIABLE, "not a number")
-    assert threads.usable_threads() == 1
+    for ignored in ("not a number", "0", "-2", ""):
+        monkeypatch.setenv(threads.THREADS_VARIABLE, ignored)
+        assert threads.usable_threads() == 3, ignored
+    monkeypatch.setenv(threads.THREADS_VARIABLE, "2")
+    with threads.using(1):  # the node's parameter wins over the environment
+        assert threads.usable_threads() == 1
+        with threads.using(0):  # 0: every core
+            assert threads.usable_threads() == 3
+        assert threads.usable_threads() == 1
+    assert threads.usable_threads() == 2
+    with pytest.raises(ValueError, match="integer >= 0"):
+        with threads.using(-1):
+            pass
+
+
+def test_a_count_set_in_one_thread_leaves_the_others_alone(monkeypatch):
+    monkeypatch.setenv(threads.THREADS_VARIABLE, "2")
+    seen = []
+    with threads.using(1):
+        worker = threading.Thread(target=lambda: seen.append(threads.usable_threads()))
+        worker.start()
+        worker.join(60.0)
+        assert threads.usable_threads() == 1
+    assert seen == [2]
+
+
+def test_too_few_rows_stay_on_the_calling_thread(monkeypatch):
     # too few rows for a second thread: the caller runs them all
     monkeypatch.setenv(threads.THREADS_VARIABLE, "2")
     names = []

@@ -285,6 +285,23 @@ def test_a_handover_plan_that_is_not_ready_in_time_is_not_published(planner):
     assert set(planner.plans()) == before
 
 
+def test_planning_threads_say_how_many_threads_searched_and_change_no_plan(planner):
+    line = [[2.0, 0.0, 1.0], [-1.5, 1.8, 1.8]]
+    costs = {}
+    try:
+        for count in (1, 2):  # config/planner.yaml's 1, then two
+            set_ok(planner, {"planning_threads": count})
+            values = cv.status_values(outcome(planner, publish_path(planner, line)))
+            assert values["threads"] == str(count)
+            assert values["start"] == "start parameters"  # not a handover from the one before
+            costs[count] = values["cost"]
+            planner.wait_plan(values["plan"])
+            wait_until_idle(planner)  # its plan is over: the next starts where this one did
+    finally:
+        set_ok(planner, {"planning_threads": 1})
+    assert costs[2] == costs[1]  # the rows split over two threads: the same plan to the bit
+
+
 def test_an_obstacle_makes_the_next_plan_avoid_it(planner, config_dir):
     set_ok(planner, {"replan_on_obstacles": False})
     scenario = load_scenario(config_dir / "scenarios" / "paper_obstacle.yaml")

@@ -10,6 +10,8 @@ At import (before any test module imports rclpy) this process gets:
   the same locks;
 - no `ROS_LOCALHOST_ONLY` (deprecated) and no `RMW_IMPLEMENTATION` (only rmw_fastrtps_cpp is
   installed; any other value makes rcl fail);
+- mobman's Fast DDS profile (`mobman_ros/nodes/dds_profile.py`: reliable writers' heartbeat
+  every 0.1 s), as every node sets it, unless the environment names a profile file;
 - `ROS_LOG_DIR`: kept if set (the Makefile points it at .ros_log/), else a fresh temp dir,
   so nothing writes to ~/.ros/log.
 
@@ -26,6 +28,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
+from mobman_ros.nodes import dds_profile
 
 DOMAIN_MIN = 1  # 0 is everyone's default domain: keep tests off it.
 DOMAIN_MAX = 232  # Fast DDS: 233 gives "Calculated port number is too high".
@@ -64,6 +68,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = str(_next_domain_id())
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 os.environ.pop("RMW_IMPLEMENTATION", None)
+dds_profile.use_default()
 if not os.environ.get("ROS_LOG_DIR"):
     os.environ["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="mobman_ros_log_")
 

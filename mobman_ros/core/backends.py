@@ -5,10 +5,10 @@ A :class:`~mobman_ros.core.problem.PlanningProblem` does its heavy work through 
 modules (vectorised over the population), :data:`COMPILED` the numba kernels of
 :mod:`mobman_ros.core.kernels` (one individual at a time in machine code, the same
 arithmetic; ``test/core/test_kernels.py`` holds the two equal), a population's rows split
-over threads, by default one per core this process may run on (:mod:`mobman_ros.core.threads`,
-the same figures to the bit). The problem picks it by name (:func:`backend_named`): ``"auto"`` (the default) is
-``"compiled"`` where numba is installed and the environment does not set
-``MOBMAN_ROS_KERNELS=0``, else ``"numpy"``.
+over threads, by default one per core this process may run on
+(:mod:`mobman_ros.core.threads`, the same figures to the bit). The problem picks it by name
+(:func:`backend_named`): ``"auto"`` (the default) is ``"compiled"`` where numba is
+installed and the environment does not set ``MOBMAN_ROS_KERNELS=0``, else ``"numpy"``.
 
 Both backends step the general method's platform with the one platform pass
 (:func:`mobman_ros.core.kernels.step_platforms`, compiled where numba is installed): it has

@@ -141,6 +141,9 @@ def _run(
     from rclpy.signals import SignalHandlerOptions
 
     from mobman_ros.demo.driver import DemoDriver
+    from mobman_ros.nodes import dds_profile
+
+    dds_profile.use_default()  # as the nodes: its path and stop requests are repaired fast
 
     # rclpy's handlers would shut the context down under spin_once (ExternalShutdownException)
     with signals.deferred():  # a signal here is seen by the first spin_until

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from mobman_ros.core.errors import PlanningInputError
+from mobman_ros.nodes import dds_profile
 from mobman_ros.signals import StopSignals
 
 # How often the spin loop looks at the stop flag (a Python signal handler runs only when the
@@ -47,6 +48,7 @@ def run_node(
     Invalid parameters (a PlanningInputError while building the node) end the process with
     one FATAL log line and exit code 2.
     """
+    dds_profile.use_default()  # before rclpy.init creates the participant
     stop = StopSignals(raise_=False).install()
     # SIGUSR1 prints every thread's Python stack to stderr: what a hung node is waiting on.
     faulthandler.register(signal.SIGUSR1, all_threads=True)

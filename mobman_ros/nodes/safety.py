@@ -220,8 +220,8 @@ class SafetyMonitor:
         if deadline is not None and deadline > now_ns and contact > handover_ns:
             # the fallback: a stop 1 ns after the handover, so that a detour stamped at the
             # handover replaces it ("a later plan drops those stamped at or after it")
-            if self.stop_contact(self.stop_at(timeline, handover_ns + 1), obstacles) is None:
-                fallback = self.stop_at(timeline, handover_ns + 1)
+            fallback = self.stop_at(timeline, handover_ns + 1)
+            if self.stop_contact(fallback, obstacles) is None:
                 return Verdict(
                     Action.DETOUR,
                     Level.WARN,

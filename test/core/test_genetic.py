@@ -437,12 +437,39 @@ def test_registry():
     assert result.evaluations == 60
 
 
-def test_archive_row_dedupe_equals_numpy_unique():
-    """The archive's fast distinct-row index is numpy's unique(axis=0) first occurrences."""
-    from mobman_ros.core.optimizers.base import _first_of_each_row
+def _reference_archive(batches, keep):
+    """The archive's rule in plain numpy, per torque group: the first occurrence of each
+    distinct row (numpy's unique), sorted by cost then row, cut to ``keep``, batch by batch."""
+    kept = {ok: (np.empty((0, 3)), np.empty(0)) for ok in (True, False)}
+    for x, evaluation in batches:
+        for ok in (True, False):
+            rows = evaluation.valid & (evaluation.torque_ok == ok)
+            xs = np.concatenate([kept[ok][0], x[rows]])
+            cs = np.concatenate([kept[ok][1], evaluation.cost[rows]])
+            first = np.unique(xs, axis=0, return_index=True)[1]
+            order = first[np.argsort(cs[first], kind="stable")][:keep]
+            kept[ok] = (xs[order], cs[order])
+    return kept
 
+
+def test_archive_keeps_what_the_plain_numpy_rule_keeps():
+    """Rows repeat within and across batches, costs tie: the same rows, costs and order."""
     rng = np.random.default_rng(7)
-    for _ in range(300):
-        rows = rng.integers(0, 3, (int(rng.integers(1, 80)), 4)).astype(float)
-        expected = np.unique(rows, axis=0, return_index=True)[1]
-        assert np.array_equal(_first_of_each_row(rows), expected)
+    for _ in range(200):
+        keep = int(rng.integers(1, 12))
+        archive = CandidateArchive(dimension=3, keep=keep, penalty_fraction=0.05)
+        pool = rng.integers(0, 3, (30, 3)).astype(float)
+        prices = rng.integers(0, 4, 30).astype(float)  # one cost per distinct row: ties
+        batches = []
+        for _ in range(int(rng.integers(1, 6))):
+            pick = rng.integers(0, 30, int(rng.integers(1, 20)))
+            evaluation = Evaluation(
+                prices[pick], rng.random(pick.size) < 0.8, rng.random(pick.size) < 0.7
+            )
+            batches.append((pool[pick], evaluation))
+            archive.add(pool[pick], evaluation)
+        expected = _reference_archive(batches, keep)
+        for ok in (True, False):
+            xs, cs = archive._group(ok)
+            np.testing.assert_array_equal(xs, expected[ok][0])
+            np.testing.assert_array_equal(cs, expected[ok][1])

@@ -13,6 +13,7 @@ fitness, over the whole run for the candidate archive.
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -137,7 +138,12 @@ def cost_ceiling(cost: np.ndarray, valid: np.ndarray, penalty_fraction: float) -
     if not mask.any():
         return math.nan
     good = np.asarray(cost, dtype=float)[mask]
-    c_max, c_min = float(good.max()), float(good.min())
+    return ceiling_of(float(good.max()), float(good.min()), penalty_fraction)
+
+
+def ceiling_of(c_max: float, c_min: float, penalty_fraction: float) -> float:
+    """:func:`cost_ceiling` from the largest and least valid costs ``c_max >= c_min``
+    (finite) alone: what the GA's fitness and the archive need, without the arrays."""
     if c_max > 0:
         scale = c_max
     elif c_max > c_min:
@@ -166,55 +172,77 @@ class CandidateArchive:
     Because the run's ``f_max`` (hence the torque penalty) only grows, the archive keeps
     the ``keep`` cheapest torque-abiding and the ``keep`` cheapest torque-violating
     individuals apart; the overall best ``keep`` under any penalty are among them, and
-    :meth:`ranked` merges them with the penalty of the whole run.
+    :meth:`ranked` merges them with the penalty of the whole run. Each group is a sorted
+    list of ``(cost, row)`` (rows as tuples of floats: by cost, then by row in
+    lexicographic order; rows distinct by value), so a generation's few rows that enter
+    cost a few comparisons.
     """
 
     def __init__(self, dimension: int, keep: int, penalty_fraction: float) -> None:
         if isinstance(keep, bool) or not isinstance(keep, int) or keep < 1:
             raise SettingsError(f"keep must be an integer >= 1, got {keep!r}")
         self.keep = keep
+        self.dimension = dimension
         self.penalty_fraction = penalty_fraction
-        self._x = {ok: np.empty((0, dimension)) for ok in (True, False)}
-        self._cost = {ok: np.empty(0) for ok in (True, False)}
+        self._kept: dict[bool, list[tuple[float, tuple[float, ...]]]] = {True: [], False: []}
+        self._rows: dict[bool, set[tuple[float, ...]]] = {True: set(), False: set()}
         self._c_min = math.inf
         self._c_max = -math.inf
 
-    def add(self, x: np.ndarray, evaluation: Evaluation) -> None:
-        """Merge the valid rows of ``x: (P, D)`` evaluated as ``evaluation``."""
-        mask = usable(evaluation)
-        if not mask.any():
-            return
+    def add(self, x: np.ndarray, evaluation: Evaluation, mask: np.ndarray | None = None) -> None:
+        """Merge the valid rows of ``x: (P, D)`` evaluated as ``evaluation``; a row already
+        kept (or repeated in ``x``) keeps its first cost. ``mask``: ``usable(evaluation)``
+        where the caller has it already."""
+        mask = usable(evaluation) if mask is None else mask
         cost = np.asarray(evaluation.cost, dtype=float)
-        self._c_min = min(self._c_min, float(cost[mask].min()))
-        self._c_max = max(self._c_max, float(cost[mask].max()))
+        good = cost[mask]
+        if not good.size:
+            return
+        self._c_min = min(self._c_min, float(good.min()))
+        self._c_max = max(self._c_max, float(good.max()))
         torque_ok = np.asarray(evaluation.torque_ok, dtype=bool)
         for ok in (True, False):
             rows = mask & (torque_ok == ok)
-            if not rows.any():
+            if rows.any():
+                self._merge(ok, cost[rows].tolist(), x[rows].tolist())
+
+    def _merge(self, ok: bool, costs: list[float], rows: list[list[float]]) -> None:
+        """Insert the first occurrence of each row of group ``ok`` not kept yet where it can
+        enter (a row dearer than the last of a full group cannot), keep the ``keep`` first."""
+        kept, seen, batch = self._kept[ok], self._rows[ok], set()
+        limit = kept[-1][0] if len(kept) == self.keep else math.inf
+        for c, values in zip(costs, rows, strict=True):
+            row = tuple(values)
+            if row in seen or row in batch:
                 continue
-            xs = np.concatenate([self._x[ok], x[rows]])
-            cs = np.concatenate([self._cost[ok], cost[rows]])
-            first = _first_of_each_row(xs)
-            order = first[np.argsort(cs[first], kind="stable")][: self.keep]
-            self._x[ok], self._cost[ok] = xs[order], cs[order]
+            batch.add(row)
+            if c <= limit:
+                seen.add(row)
+                bisect.insort(kept, (c, row))
+        for _, row in kept[self.keep :]:
+            seen.discard(row)
+        del kept[self.keep :]
 
     @property
     def torque_penalty(self) -> float:
         """``f_p`` of the whole run so far (0 before anything valid was seen)."""
         if self._c_max == -math.inf:
             return 0.0
-        ceiling = cost_ceiling(
-            np.array([self._c_min, self._c_max]), np.ones(2, bool), self.penalty_fraction
-        )
+        ceiling = ceiling_of(self._c_max, self._c_min, self.penalty_fraction)
         return self.penalty_fraction * ceiling
+
+    def _group(self, ok: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The kept rows ``(M, D)`` and costs ``(M,)`` of group ``ok``, in order."""
+        kept = self._kept[ok]
+        xs = np.array([row for _, row in kept], dtype=float).reshape(len(kept), self.dimension)
+        return xs, np.array([c for c, _ in kept], dtype=float)
 
     def _ranking(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """All kept rows: parameters, costs, torque flags and ranking keys."""
-        xs = np.concatenate([self._x[True], self._x[False]])
-        cs = np.concatenate([self._cost[True], self._cost[False]])
-        ok = np.concatenate(
-            [np.ones(len(self._cost[True]), bool), np.zeros(len(self._cost[False]), bool)]
-        )
+        (x_ok, c_ok), (x_bad, c_bad) = self._group(True), self._group(False)
+        xs = np.concatenate([x_ok, x_bad])
+        cs = np.concatenate([c_ok, c_bad])
+        ok = np.concatenate([np.ones(len(c_ok), bool), np.zeros(len(c_bad), bool)])
         return xs, cs, ok, penalised_cost(cs, np.ones(len(cs), bool), ok, self.torque_penalty)
 
     def ranked(self) -> list[Candidate]:
@@ -224,19 +252,17 @@ class CandidateArchive:
         return [Candidate(x=xs[i].copy(), cost=float(cs[i]), torque_ok=bool(ok[i])) for i in order]
 
     def best_cost(self) -> float:
-        """Cost of the current best candidate, nan if none (the first of :meth:`ranked`)."""
-        _, cs, _, key = self._ranking()
-        return float(cs[np.argmin(key)]) if cs.size else math.nan
+        """Cost of the current best candidate, nan if none (the first of :meth:`ranked`).
 
-
-def _first_of_each_row(xs: np.ndarray) -> np.ndarray:
-    """Index of the first occurrence of each distinct row of ``xs`` (N, D), in lexicographic
-    row order: ``np.unique(xs, axis=0, return_index=True)[1]``, several times faster."""
-    order = np.lexsort(xs.T[::-1])
-    rows = xs[order]
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = np.any(rows[1:] != rows[:-1], axis=1)
-    return order[first]
+        Each group is sorted by cost, so its first row has its least ranking key; the
+        torque-abiding one wins ties, as it comes first in :meth:`_ranking`.
+        """
+        abiding, violating = self._kept[True], self._kept[False]
+        if not violating:
+            return abiding[0][0] if abiding else math.nan
+        if abiding and abiding[0][0] <= violating[0][0] + self.torque_penalty:
+            return abiding[0][0]
+        return violating[0][0]
 
 
 def checked_bounds(objective: Objective) -> tuple[np.ndarray, np.ndarray]:
@@ -339,17 +365,20 @@ class SearchRun:
         self.evaluations += len(x)
         return evaluation
 
-    def record(self, evaluation: Evaluation, announce: bool = True) -> GenerationRecord:
+    def record(
+        self, evaluation: Evaluation, announce: bool = True, mask: np.ndarray | None = None
+    ) -> GenerationRecord:
         """Append the history record of ``evaluation`` (after the archive has taken it) and,
-        when ``announce``, pass it to ``on_generation``."""
-        mask = usable(evaluation)
+        when ``announce``, pass it to ``on_generation``. ``mask``: ``usable(evaluation)``
+        where the caller has it already."""
+        mask = usable(evaluation) if mask is None else mask
         good = evaluation.cost[mask]
         record = GenerationRecord(
             generation=len(self.history),
             best_cost=float(good.min()) if good.size else math.nan,
             mean_cost=float(good.mean()) if good.size else math.nan,
             best_so_far=self.archive.best_cost(),
-            valid_count=int(mask.sum()),
+            valid_count=good.size,
             evaluations=self.evaluations,
             elapsed_s=time.perf_counter() - self._started,
         )
@@ -385,6 +414,7 @@ __all__ = [
     "check_run_settings",
     "checked_bounds",
     "checked_evaluation",
+    "ceiling_of",
     "cost_ceiling",
     "joined",
     "penalised_cost",

@@ -30,7 +30,7 @@ from mobman_ros.core.optimizers.base import (
     OptimizerResult,
     RunOptions,
     SearchRun,
-    cost_ceiling,
+    ceiling_of,
     usable,
 )
 
@@ -122,16 +122,31 @@ def decode(
     integer ``k`` in ``[0, 2**bits - 1]`` maps to ``lower + (upper - lower) k / (2**bits - 1)``.
     """
     genomes = np.asarray(genomes)
-    n = genomes.shape[0]
     dimension = lower.size
     if genomes.shape[1:] != (dimension * bits_per_parameter,):
         raise SettingsError(
             f"genomes must be (n, {dimension * bits_per_parameter}), got {genomes.shape}"
         )
-    weights = 2.0 ** np.arange(bits_per_parameter - 1, -1, -1)
-    k = genomes.reshape(n, dimension, bits_per_parameter).astype(float) @ weights
-    t = k / (2.0**bits_per_parameter - 1.0)
-    return np.clip(lower * (1.0 - t) + upper * t, lower, upper)
+    return _Decoder(lower, upper, bits_per_parameter)(genomes)
+
+
+class _Decoder:
+    """:func:`decode` for one run's bounds ``lower, upper: (D,)`` and bits, its weights
+    made once; unchecked: genomes must be ``(n, D * bits)``."""
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, bits_per_parameter: int) -> None:
+        self.lower, self.upper, self.bits = lower, upper, bits_per_parameter
+        self.weights = 2.0 ** np.arange(bits_per_parameter - 1, -1, -1)
+        self.top = 2.0**bits_per_parameter - 1.0
+
+    def __call__(self, genomes: np.ndarray) -> np.ndarray:
+        """Parameters ``(n, D)`` of genomes ``(n, D * bits)``."""
+        n = genomes.shape[0]
+        k = genomes.reshape(n, self.lower.size, self.bits).astype(float) @ self.weights
+        t = k / self.top
+        x = self.lower * (1.0 - t)
+        x += self.upper * t
+        return np.clip(x, self.lower, self.upper, out=x)
 
 
 def encode(
@@ -159,30 +174,46 @@ def fitness(evaluation: Evaluation, penalty_fraction: float) -> np.ndarray:
     the largest, so every valid ``F > 0``); ``f_p = penalty_fraction * f_max`` where a
     torque bound breaks, else 0.
     """
-    valid = usable(evaluation)
-    f_max = cost_ceiling(evaluation.cost, valid, penalty_fraction)
+    violation = getattr(evaluation, "violation", None)
+    checked = Evaluation(
+        cost=np.asarray(evaluation.cost, dtype=float),
+        valid=np.asarray(evaluation.valid, dtype=bool),
+        torque_ok=np.asarray(evaluation.torque_ok, dtype=bool),
+        violation=None if violation is None else np.asarray(violation, dtype=float),
+    )
+    return _fitness(checked, usable(checked), penalty_fraction)
+
+
+def _fitness(evaluation: Evaluation, valid: np.ndarray, penalty_fraction: float) -> np.ndarray:
+    """:func:`fitness` of an evaluation of float/bool arrays whose ``usable`` is ``valid``."""
     graded = _graded_invalid(evaluation, valid)
-    if math.isnan(f_max):
+    good = evaluation.cost[valid]
+    if not good.size:
         return graded
-    penalty = np.where(np.asarray(evaluation.torque_ok, dtype=bool), 0.0, penalty_fraction * f_max)
-    cost = np.where(valid, evaluation.cost, 0.0)
-    raw = np.where(valid, f_max - cost - penalty, 0.0)
+    f_max = ceiling_of(float(good.max()), float(good.min()), penalty_fraction)
+    values = f_max - good
+    breaks = ~evaluation.torque_ok[valid]
+    if breaks.any():
+        values[breaks] -= penalty_fraction * f_max
+    raw = np.zeros(valid.shape)
+    raw[valid] = values
     if graded.any():
         # invalid individuals graded by their violation, all below the least valid F
-        floor = 0.5 * float(raw[valid].min())
-        raw = np.where(valid, raw, floor * graded)
+        floor = 0.5 * float(values.min())
+        raw[~valid] = floor * graded[~valid]
     return raw
 
 
 def _graded_invalid(evaluation: Evaluation, valid: np.ndarray) -> np.ndarray:
     """``1 / (1 + violation)`` for the invalid individuals of an evaluation that grades them
-    (``Evaluation.violation``), 0 elsewhere; all zeros when it does not (the paper's rule)."""
+    (``Evaluation.violation``, a float array), 0 elsewhere; all zeros when it does not (the
+    paper's rule)."""
+    graded = np.zeros(valid.shape)
     violation = getattr(evaluation, "violation", None)
-    if violation is None:
-        return np.zeros(valid.shape)
-    violation = np.asarray(violation, dtype=float)
-    ok = ~valid & np.isfinite(violation)
-    return np.where(ok, 1.0 / (1.0 + np.where(ok, violation, 0.0)), 0.0)
+    if violation is not None:
+        ok = ~valid & np.isfinite(violation)
+        graded[ok] = 1.0 / (1.0 + violation[ok])
+    return graded
 
 
 def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
@@ -193,12 +224,17 @@ def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
     minimum below 0, the scaling is instead the steepest that maps the minimum to 0
     (still keeping the mean). ``raw: (P,)`` non-negative, returns ``(P,)``.
     """
-    raw = np.asarray(raw, dtype=float)
+    return _scale_fitness(np.asarray(raw, dtype=float), multiple)
+
+
+def _scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
+    """:func:`scale_fitness` of a float array ``raw: (P,)``."""
     live = raw > 0
-    if not live.any():
-        return np.zeros_like(raw)
     f = raw[live]
-    avg, f_max, f_min = float(f.mean()), float(f.max()), float(f.min())
+    if not f.size:
+        return np.zeros_like(raw)
+    # the mean as ndarray.mean computes it (the pairwise sum over the count), less overhead
+    avg, f_max, f_min = float(f.sum()) / f.size, float(f.max()), float(f.min())
     if f_max - avg <= 1e-12 * abs(avg):
         return raw.copy()
     if f_min > (multiple * avg - f_max) / (multiple - 1.0):
@@ -235,6 +271,11 @@ def stochastic_remainder_selection(
         raise SettingsError("fitness must be finite and >= 0 for selection")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise SettingsError(f"selection count n must be an integer >= 0, got {n!r}")
+    return _select(fitness, n, rng)
+
+
+def _select(fitness: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """:func:`stochastic_remainder_selection` of a checked ``fitness: (P,)``."""
     total = fitness.sum()
     if total <= 0:
         return rng.integers(0, fitness.size, size=n)
@@ -255,10 +296,15 @@ def stochastic_remainder_selection(
 def immigrate(genomes: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
     """Copy of ``genomes (n, L)`` with ``count`` random rows replaced by random genomes."""
     out = genomes.copy()
+    _immigrate_into(out, count, rng)
+    return out
+
+
+def _immigrate_into(genomes: np.ndarray, count: int, rng: np.random.Generator) -> None:
+    """:func:`immigrate` in place."""
     if count > 0:
         rows = rng.choice(genomes.shape[0], size=count, replace=False)
-        out[rows] = rng.integers(0, 2, size=(count, genomes.shape[1]), dtype=np.uint8)
-    return out
+        genomes[rows] = rng.integers(0, 2, size=(count, genomes.shape[1]), dtype=np.uint8)
 
 
 def single_point_crossover(
@@ -271,22 +317,35 @@ def single_point_crossover(
     last row and uncrossed pairs pass unchanged. Pair the rows at random beforehand.
     """
     out = genomes.copy()
+    _cross_in_place(out, probability, rng)
+    return out
+
+
+def _cross_in_place(genomes: np.ndarray, probability: float, rng: np.random.Generator) -> None:
+    """:func:`single_point_crossover` in place: the crossed pairs swap their tails."""
     pairs, length = genomes.shape[0] // 2, genomes.shape[1]
     if pairs == 0 or length < 2:
-        return out
-    first, second = genomes[0 : 2 * pairs : 2], genomes[1 : 2 * pairs : 2]
+        return
+    first, second = genomes[0 : 2 * pairs : 2], genomes[1 : 2 * pairs : 2]  # views
     crossed = rng.random(pairs) < probability
     cut = rng.integers(1, length, size=pairs)
     tail = (np.arange(length)[None, :] >= cut[:, None]) & crossed[:, None]
-    out[0 : 2 * pairs : 2] = np.where(tail, second, first)
-    out[1 : 2 * pairs : 2] = np.where(tail, first, second)
-    return out
+    heads = first.copy()
+    np.copyto(first, second, where=tail)
+    np.copyto(second, heads, where=tail)
 
 
 def mutate(genomes: np.ndarray, probability: float, rng: np.random.Generator) -> np.ndarray:
     """Copy of ``genomes (n, L)`` with each bit flipped independently with ``probability``."""
+    out = genomes.copy()
+    _mutate_in_place(out, probability, rng)
+    return out
+
+
+def _mutate_in_place(genomes: np.ndarray, probability: float, rng: np.random.Generator) -> None:
+    """:func:`mutate` in place."""
     flips = rng.random(genomes.shape) < probability
-    return genomes ^ flips.astype(genomes.dtype)
+    genomes ^= flips.astype(genomes.dtype)
 
 
 def next_population(
@@ -296,14 +355,21 @@ def next_population(
     rng: np.random.Generator,
 ) -> np.ndarray:
     """The new ``(n, L)`` population from an evaluated one (sections 4b-4e)."""
-    n = genomes.shape[0]
-    scaled = scale_fitness(
-        fitness(evaluation, settings.penalty_fraction), settings.scaling_multiple
-    )
-    pool = genomes[stochastic_remainder_selection(scaled, n, rng)]  # random order: pairs
-    pool = single_point_crossover(pool, settings.crossover_probability, rng)
-    pool = mutate(pool, settings.mutation_probability, rng)
-    return immigrate(pool, settings.immigrant_count, rng)
+    raw = fitness(evaluation, settings.penalty_fraction)
+    return _breed(genomes, raw, settings, rng)
+
+
+def _breed(
+    genomes: np.ndarray, raw: np.ndarray, settings: GeneticSettings, rng: np.random.Generator
+) -> np.ndarray:
+    """:func:`next_population` from the raw fitness ``raw: (n,)`` (eq 42) of ``genomes``:
+    the operators in place on the selected pool, no checks (the run's own inputs)."""
+    scaled = _scale_fitness(raw, settings.scaling_multiple)
+    pool = genomes[_select(scaled, genomes.shape[0], rng)]  # a copy, in random order: pairs
+    _cross_in_place(pool, settings.crossover_probability, rng)
+    _mutate_in_place(pool, settings.mutation_probability, rng)
+    _immigrate_into(pool, settings.immigrant_count, rng)
+    return pool
 
 
 def run_genetic(
@@ -335,15 +401,18 @@ def run_genetic(
     if initial is not None and len(initial):
         seeded = encode(np.asarray(initial, dtype=float)[:n], lower, upper, bits)
         genomes[: len(seeded)] = seeded
+    decoder = _Decoder(lower, upper, bits)
     for generation in range(settings.generations):
         if search.stop_requested():
             break
-        x = decode(genomes, lower, upper, bits)
-        evaluation = search.evaluate(x)
-        search.archive.add(x, evaluation)
-        search.record(evaluation)
+        x = decoder(genomes)
+        evaluation = search.evaluate(x)  # checked: float and bool arrays
+        mask = usable(evaluation)
+        search.archive.add(x, evaluation, mask)
+        search.record(evaluation, mask=mask)
         if generation + 1 < settings.generations:
-            genomes = next_population(genomes, evaluation, settings, rng)
+            raw = _fitness(evaluation, mask, settings.penalty_fraction)
+            genomes = _breed(genomes, raw, settings, rng)
     return search.result()
 
 

@@ -38,6 +38,7 @@ from mobman_ros.core.inverse_kinematics import (
     whole_body_state,
     wrap_angle,
 )
+from mobman_ros.core.kernels import ga as ga_kernels
 from mobman_ros.core.optimizers.base import Evaluation
 from mobman_ros.core.scenario import Scenario
 from mobman_ros.core.trajectories import (
@@ -226,7 +227,10 @@ class PlanningProblem:
     def _evaluate_general(self, x: np.ndarray) -> ProblemEvaluation:
         """The general method's evaluation: the sampled motion's cost and violations."""
         # a GA population repeats individuals (selection copies): evaluate each one once
-        unique, inverse = _distinct_rows(x)
+        if self.backend.name == "compiled":
+            unique, inverse = ga_kernels.distinct_rows(np.ascontiguousarray(x))
+        else:
+            unique, inverse = _distinct_rows(x)
         figures = self.general.figures(unique)
         cost, valid, violation, total_torque, w_sum = (a[inverse] for a in figures)
         if violation.size and violation.min() < self.closest[0]:

@@ -14,7 +14,8 @@ inputs, built from ``dynamics._chain`` and the problem), :mod:`.common` (angle w
 eq 41's hashes), :mod:`.footprint` (eqs 22-27 plus containment), :mod:`.platform` (the
 general method's platform pass), :mod:`.dynamics` (Newton-Euler), :mod:`.state` (eq 45,
 eq 46 and the yaw at one sample), :mod:`.paper` (the paper method's via-point pass and
-cost), :mod:`.general` (the general method's figures).
+cost), :mod:`.general` (the general method's figures), :mod:`.ga` (the genetic
+algorithm's per-generation bookkeeping: decoding, selection counts, distinct rows).
 
 Every formula mirrors its numpy reference operation for operation (same order, same
 guards; thresholds imported from the numpy modules, the platform step compiled from
@@ -37,6 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mobman_ros.core.kernels import ga
 from mobman_ros.core.kernels.common import draw_multiples, individual_key, wrap
 from mobman_ros.core.kernels.constants import (
     HIT_FLOOR,
@@ -80,6 +82,9 @@ def warm_up() -> None:
     generalized_forces(chain, states, states, states)
     actuator_torques(chain, states, states, states)
     footprints_collide(np.zeros((1, 2)), np.zeros(1), 0.7, 0.5, obstacle_edges([]))
+    ga.decode_genomes(np.zeros((2, 4), np.uint8), np.zeros(2), np.ones(2), 2)
+    expected, counts = ga.remainder_counts(np.ones(3), 2, 3.0)
+    ga.remainder_winners(expected, counts, np.arange(3), 2, 0.5)
 
 
 __all__ = [

@@ -24,6 +24,8 @@ from typing import Any, Unpack
 import numpy as np
 
 from mobman_ros.core.errors import SettingsError
+from mobman_ros.core.kernels import ga as ga_kernels
+from mobman_ros.core.kernels.jit import AVAILABLE as COMPILED
 from mobman_ros.core.optimizers.base import (
     Evaluation,
     Objective,
@@ -140,13 +142,15 @@ class _Decoder:
         self.top = 2.0**bits_per_parameter - 1.0
 
     def __call__(self, genomes: np.ndarray) -> np.ndarray:
-        """Parameters ``(n, D)`` of genomes ``(n, D * bits)``."""
+        """Parameters ``(n, D)`` of genomes ``(n, D * bits)`` (compiled where numba is)."""
+        if COMPILED:
+            genomes = np.ascontiguousarray(genomes)
+            x = ga_kernels.decode_genomes(genomes, self.lower, self.upper, self.bits)
+            return np.clip(x, self.lower, self.upper)
         n = genomes.shape[0]
         k = genomes.reshape(n, self.lower.size, self.bits).astype(float) @ self.weights
         t = k / self.top
-        x = self.lower * (1.0 - t)
-        x += self.upper * t
-        return np.clip(x, self.lower, self.upper, out=x)
+        return np.clip(self.lower * (1.0 - t) + self.upper * t, self.lower, self.upper)
 
 
 def encode(
@@ -279,6 +283,14 @@ def _select(fitness: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray
     total = fitness.sum()
     if total <= 0:
         return rng.integers(0, fitness.size, size=n)
+    if COMPILED:  # the same arithmetic and draws, compiled
+        expected, counts = ga_kernels.remainder_counts(fitness, n, float(total))
+        remaining = int(n - counts.sum())
+        order = rng.permutation(fitness.size) if remaining > 0 else np.empty(0, np.int64)
+        start = rng.random() if remaining > 0 else 0.0
+        return rng.permutation(
+            ga_kernels.remainder_winners(expected, counts, order, remaining, start)
+        )
     expected = n * fitness / total
     counts = np.floor(expected).astype(np.int64)
     remaining = int(n - counts.sum())

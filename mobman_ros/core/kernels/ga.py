@@ -1,0 +1,147 @@
+"""The genetic algorithm's deterministic per-generation bookkeeping, compiled.
+
+Each function is the numpy expression named in its docstring, operation for operation
+(comparisons, integer counts, and for :func:`decode_genomes` and :func:`remainder_winners`
+the same IEEE operations in the same order, never fused), so its results are equal to the
+bit; ``test/core/test_kernels.py`` holds them so. The random draws stay with the caller's
+``numpy.random.Generator``: these functions only consume what it drew.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mobman_ros.core.kernels.jit import jit
+
+
+@jit
+def _row_less(x: np.ndarray, a: int, b: int) -> bool:
+    """Row ``a`` of ``x`` before row ``b`` in lexicographic order (``np.lexsort``'s)."""
+    for k in range(x.shape[1]):
+        if x[a, k] != x[b, k]:
+            return x[a, k] < x[b, k]
+    return False
+
+
+@jit
+def lexicographic_order(x: np.ndarray) -> np.ndarray:
+    """``np.lexsort(x.T[::-1])`` of ``x: (N, D)`` float (no nan): a stable merge sort."""
+    n = x.shape[0]
+    order = np.arange(n)
+    spare = np.empty(n, dtype=np.int64)
+    width = 1
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid, hi = min(lo + width, n), min(lo + 2 * width, n)
+            i, j, k = lo, mid, lo
+            while i < mid and j < hi:
+                if _row_less(x, order[j], order[i]):  # strictly before: stable
+                    spare[k] = order[j]
+                    j += 1
+                else:
+                    spare[k] = order[i]
+                    i += 1
+                k += 1
+            spare[k : k + mid - i] = order[i:mid]
+            k += mid - i
+            spare[k : k + hi - j] = order[j:hi]
+        order, spare = spare, order
+        width *= 2
+    return order
+
+
+@jit
+def distinct_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``x: (N, D)`` in lexicographic order (each the first of its
+    copies) and per row of x the index of its copy among them: what
+    ``problem._distinct_rows`` computes with numpy."""
+    n, d = x.shape
+    order = lexicographic_order(x)
+    inverse = np.empty(n, dtype=np.int64)
+    first = np.empty(n, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        if i == 0 or _row_less(x, order[i - 1], order[i]):
+            first[count] = order[i]
+            count += 1
+        inverse[order[i]] = count - 1
+    rows = np.empty((count, d))
+    for j in range(count):
+        rows[j] = x[first[j]]
+    return rows, inverse
+
+
+@jit
+def decode_genomes(
+    genomes: np.ndarray, lower: np.ndarray, upper: np.ndarray, bits: int
+) -> np.ndarray:
+    """``genetic.decode`` before its clip: ``k`` the MSB-first integer of each ``bits`` bits
+    (exact), ``t = k / (2**bits - 1)``, ``lower (1 - t) + upper t``. ``(n, D)`` float. (The
+    caller clips with ``np.clip``, whose choice between equal zeros of opposite signs
+    depends on numpy's inner loop.)"""
+    n, dimension = genomes.shape[0], lower.size
+    top = 2.0**bits - 1.0
+    out = np.empty((n, dimension))
+    for i in range(n):
+        for d in range(dimension):
+            k = 0
+            for b in range(d * bits, (d + 1) * bits):
+                k = 2 * k + genomes[i, b]
+            t = k / top
+            head = lower[d] * (1.0 - t)
+            tail = upper[d] * t
+            out[i, d] = head + tail
+    return out
+
+
+@jit
+def remainder_counts(fitness: np.ndarray, n: int, total: float) -> tuple[np.ndarray, np.ndarray]:
+    """Expected copies ``n * fitness / total`` and their floors (int64), ``(P,)`` each."""
+    expected = np.empty(fitness.size)
+    counts = np.empty(fitness.size, dtype=np.int64)
+    for i in range(fitness.size):
+        expected[i] = n * fitness[i] / total
+        counts[i] = math.floor(expected[i])
+    return expected, counts
+
+
+@jit
+def remainder_winners(
+    expected: np.ndarray, counts: np.ndarray, order: np.ndarray, remaining: int, start: float
+) -> np.ndarray:
+    """``counts`` after the systematic draw of ``remaining`` extra copies, then repeated:
+    ``np.repeat(np.arange(P), counts)``. The draw is ``genetic._select``'s: the fractional
+    parts in ``order`` laid end to end (``np.cumsum``, rescaled to end at ``remaining``),
+    pointers ``start + 0, 1, ...``, each winning the part it falls in (``searchsorted``,
+    side right), a part winning once however many pointers fall in it; ``order`` unused
+    when ``remaining`` is 0."""
+    size = counts.size
+    if remaining > 0:
+        edges = np.empty(size)
+        running = 0.0
+        for i in range(size):
+            running += expected[order[i]] - counts[order[i]]
+            edges[i] = running
+        scale = remaining / edges[size - 1]
+        for i in range(size):
+            edges[i] *= scale
+        edges[size - 1] = remaining
+        won = np.zeros(size, dtype=np.bool_)
+        slot = 0
+        for p in range(remaining):
+            pointer = start + p
+            while slot < size and edges[slot] <= pointer:
+                slot += 1
+            if slot < size:
+                won[order[slot]] = True
+        for i in range(size):
+            counts[i] += won[i]
+    out = np.empty(counts.sum(), dtype=np.int64)
+    k = 0
+    for i in range(size):
+        for _ in range(counts[i]):
+            out[k] = i
+            k += 1
+    return out

@@ -66,3 +66,42 @@ def test_selection_is_the_numpy_selection(monkeypatch):
             reference = genetic.stochastic_remainder_selection(fitness, n, second)
         np.testing.assert_array_equal(compiled, reference)
         assert first.random() == second.random()
+
+
+@pytest.mark.parametrize("operator", ["single_point_crossover", "mutate"])
+def test_crossover_and_mutation_are_the_numpy_ones(monkeypatch, operator):
+    """Odd and even populations, every probability: the same children, the same draws."""
+    rng = np.random.default_rng(6)
+    for case in range(300):
+        genomes = rng.integers(0, 2, (int(rng.integers(1, 40)), int(rng.integers(1, 60))))
+        genomes = genomes.astype(np.uint8)
+        probability = float(rng.choice([0.0, 0.03, 0.5, 0.8, 1.0]))
+        first, second = np.random.default_rng(case), np.random.default_rng(case)
+        compiled = getattr(genetic, operator)(genomes, probability, first)
+        with monkeypatch.context() as patch:
+            patch.setattr(genetic, "COMPILED", False)
+            reference = getattr(genetic, operator)(genomes, probability, second)
+        np.testing.assert_array_equal(compiled, reference)
+        assert compiled.dtype == reference.dtype and first.random() == second.random()
+
+
+def test_fitness_is_the_numpy_fitness(monkeypatch):
+    """Valid, torque-violating, graded and ungraded invalid individuals; ties and zeros."""
+    rng = np.random.default_rng(8)
+    for case in range(600):
+        p = int(rng.integers(1, 60))
+        cost = rng.integers(0, 5, p) * 10.0 ** rng.integers(-3, 4) + rng.random(p) * (case % 2)
+        cost[rng.random(p) < 0.1] = np.nan
+        violation = rng.random(p) * 10.0 ** rng.integers(-3, 4)
+        violation[rng.random(p) < 0.1] = np.inf
+        evaluation = genetic.Evaluation(
+            cost=cost,
+            valid=rng.random(p) < 0.6,
+            torque_ok=rng.random(p) < 0.8,
+            violation=None if case % 3 == 0 else violation,
+        )
+        compiled = genetic.fitness(evaluation, 0.05)
+        with monkeypatch.context() as patch:
+            patch.setattr(genetic, "COMPILED", False)
+            reference = genetic.fitness(evaluation, 0.05)
+        assert compiled.tobytes() == reference.tobytes()

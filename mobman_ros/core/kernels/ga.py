@@ -145,3 +145,59 @@ def remainder_winners(
             out[k] = i
             k += 1
     return out
+
+
+@jit
+def cross_tails(genomes: np.ndarray, crossed: np.ndarray, cut: np.ndarray) -> None:
+    """``genetic.single_point_crossover`` in place on ``genomes (n, L)``: pair ``p`` (rows
+    ``2p, 2p + 1``) swaps its columns from ``cut[p]`` on where ``crossed[p]``."""
+    for p in range(crossed.size):
+        if crossed[p]:
+            a, b = 2 * p, 2 * p + 1
+            for c in range(cut[p], genomes.shape[1]):
+                genomes[a, c], genomes[b, c] = genomes[b, c], genomes[a, c]
+
+
+@jit
+def flip_bits(genomes: np.ndarray, draws: np.ndarray, probability: float) -> None:
+    """``genetic.mutate`` in place: bit ``(i, j)`` flipped where ``draws[i, j] < probability``."""
+    for i in range(genomes.shape[0]):
+        for j in range(genomes.shape[1]):
+            if draws[i, j] < probability:
+                genomes[i, j] ^= 1
+
+
+@jit
+def graded_fitness(
+    cost: np.ndarray,
+    valid: np.ndarray,
+    torque_ok: np.ndarray,
+    violation: np.ndarray,
+    graded_by_violation: bool,
+    f_max: float,
+    penalty: float,
+) -> np.ndarray:
+    """``genetic._fitness`` after its ``f_max``, ``(P,)``: ``f_max - cost`` (less ``penalty``
+    where a torque bound breaks) for the valid, ``0.5 F_min / (1 + violation)`` for the
+    invalid with a finite violation when ``graded_by_violation``, 0 for the others."""
+    size = cost.size
+    raw = np.zeros(size)
+    graded = np.zeros(size)
+    least = np.inf
+    any_graded = False
+    for i in range(size):
+        if valid[i]:
+            value = f_max - cost[i]
+            if not torque_ok[i]:
+                value -= penalty
+            raw[i] = value
+            least = min(least, value)
+        elif graded_by_violation and np.isfinite(violation[i]):
+            graded[i] = 1.0 / (1.0 + violation[i])
+            any_graded = any_graded or graded[i] != 0.0
+    if any_graded:
+        floor = 0.5 * least
+        for i in range(size):
+            if not valid[i]:
+                raw[i] = floor * graded[i]
+    return raw

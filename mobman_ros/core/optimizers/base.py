@@ -201,10 +201,13 @@ class CandidateArchive:
         self._c_min = min(self._c_min, float(good.min()))
         self._c_max = max(self._c_max, float(good.max()))
         torque_ok = np.asarray(evaluation.torque_ok, dtype=bool)
-        for ok in (True, False):
-            rows = mask & (torque_ok == ok)
-            if rows.any():
-                self._merge(ok, cost[rows].tolist(), x[rows].tolist())
+        for ok, rows in ((True, mask & torque_ok), (False, mask & ~torque_ok)):
+            kept = self._kept[ok]
+            if not rows.any() or (
+                len(kept) == self.keep and not (rows & (cost <= kept[-1][0])).any()
+            ):
+                continue  # none, or every one dearer than the last of a full group
+            self._merge(ok, cost[rows].tolist(), x[rows].tolist())
 
     def _merge(self, ok: bool, costs: list[float], rows: list[list[float]]) -> None:
         """Insert the first occurrence of each row of group ``ok`` not kept yet where it can

@@ -130,6 +130,15 @@ class CompiledBackend:
         return kernels.via_rollout(self.constants(problem), np.ascontiguousarray(x))
 
     def general_population(self, motion: GeneralMotion, x: np.ndarray) -> Arrays:
+        fixed, rest = self._general_arguments(motion)
+        return by_row_blocks(lambda rows: kernels.general_population(*fixed, rows, *rest), x)
+
+    def _general_arguments(self, motion: GeneralMotion) -> tuple[tuple, tuple]:
+        """The kernel's arguments before and after the rows for ``motion``, built on first
+        use (a motion's arrays are fixed when it is made; a search calls once a generation)."""
+        arguments = motion.__dict__.get("_kernel_arguments")
+        if arguments is not None:
+            return arguments
         constants = motion.__dict__.get("_kernel_constants")
         if constants is None:
             constants = self.constants(motion.problem)._replace(
@@ -153,7 +162,8 @@ class CompiledBackend:
             motion._sigma_fine,
             motion._sigma_via,
         )
-        return by_row_blocks(lambda rows: kernels.general_population(*fixed, rows, *rest), x)
+        motion.__dict__["_kernel_arguments"] = (fixed, rest)
+        return fixed, rest
 
     def actuator_torques(
         self, problem: PlanningProblem, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray

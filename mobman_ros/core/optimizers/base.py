@@ -379,7 +379,7 @@ class SearchRun:
         record = GenerationRecord(
             generation=len(self.history),
             best_cost=float(good.min()) if good.size else math.nan,
-            mean_cost=float(good.mean()) if good.size else math.nan,
+            mean_cost=float(good.sum()) / good.size if good.size else math.nan,  # = mean()
             best_so_far=self.archive.best_cost(),
             valid_count=good.size,
             evaluations=self.evaluations,

@@ -105,3 +105,21 @@ def test_fitness_is_the_numpy_fitness(monkeypatch):
             patch.setattr(genetic, "COMPILED", False)
             reference = genetic.fitness(evaluation, 0.05)
         assert compiled.tobytes() == reference.tobytes()
+
+
+def test_scaling_is_the_numpy_scaling(monkeypatch):
+    """Both of Goldberg's cases, all-equal and all-zero fitness."""
+    rng = np.random.default_rng(9)
+    for case in range(600):
+        raw = rng.random(int(rng.integers(1, 60))) * 10.0 ** rng.integers(-4, 5)
+        raw[rng.random(raw.size) < 0.3] = 0.0
+        if case % 5 == 0:
+            raw[raw > 0] = raw.max()  # no spread
+        if case % 7 == 0:
+            raw[: raw.size // 2] = raw.max() * rng.random() * 1e-3  # a low tail
+        multiple = float(rng.choice([1.2, 2.0, 5.0]))
+        compiled = genetic.scale_fitness(raw, multiple)
+        with monkeypatch.context() as patch:
+            patch.setattr(genetic, "COMPILED", False)
+            reference = genetic.scale_fitness(raw, multiple)
+        assert compiled.tobytes() == reference.tobytes()

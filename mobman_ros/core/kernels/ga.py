@@ -201,3 +201,17 @@ def graded_fitness(
             if not valid[i]:
                 raw[i] = floor * graded[i]
     return raw
+
+
+@jit
+def linear_scaled(raw: np.ndarray, a: float, b: float) -> np.ndarray:
+    """``genetic.scale_fitness``'s last step, ``(P,)``: ``max(a F + b, 0)`` where ``F > 0``,
+    0 elsewhere (``a > 0``, so ``a F + b`` is never -0 and the max's rule on equal zeros
+    does not arise)."""
+    out = np.zeros(raw.size)
+    for i in range(raw.size):
+        if raw[i] > 0:
+            value = a * raw[i]
+            value = value + b
+            out[i] = value if value > 0.0 else 0.0
+    return out

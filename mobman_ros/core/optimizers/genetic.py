@@ -183,6 +183,8 @@ def _scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
         delta = avg - f_min
         a = avg / delta
         b = -f_min * avg / delta
+    if COMPILED:  # the same products and sums, compiled
+        return ga_kernels.linear_scaled(raw, a, b)
     out = np.zeros_like(raw)
     out[live] = np.maximum(a * f + b, 0.0)
     return out

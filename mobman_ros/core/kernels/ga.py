@@ -1,10 +1,14 @@
 """The genetic algorithm's deterministic per-generation bookkeeping, compiled.
 
-Each function is the numpy expression named in its docstring, operation for operation
-(comparisons, integer counts, and for :func:`decode_genomes` and :func:`remainder_winners`
-the same IEEE operations in the same order, never fused), so its results are equal to the
-bit; ``test/core/test_kernels.py`` holds them so. The random draws stay with the caller's
-``numpy.random.Generator``: these functions only consume what it drew.
+Each function is the numpy code named in its docstring, operation for operation:
+comparisons and integer work (distinct rows, crossover, mutation, the selection's counts
+and pointer search), or the same IEEE operations in the same order, never fused
+(decode's fixed-point values, the selection's expectations and cumulative fractions,
+eq 42's fitness, the linear scaling), so the results are equal to the bit;
+``test/core/test_ga_kernels.py`` compares them byte for byte with the numpy path, which
+stays the fallback without numba. Sums that numpy computes pairwise (``ndarray.sum``)
+stay with numpy, as do the random draws: these functions only consume what the caller's
+``numpy.random.Generator`` drew.
 """
 
 from __future__ import annotations

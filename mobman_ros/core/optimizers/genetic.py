@@ -15,102 +15,23 @@ record only, the population is never altered by them.
 
 from __future__ import annotations
 
-import dataclasses
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass
-from typing import Any, Unpack
+from typing import Unpack
 
 import numpy as np
 
 from mobman_ros.core.errors import SettingsError
+from mobman_ros.core.kernels import ga as ga_kernels
+from mobman_ros.core.kernels.jit import AVAILABLE as COMPILED
 from mobman_ros.core.optimizers.base import (
     Evaluation,
     Objective,
     OptimizerResult,
     RunOptions,
     SearchRun,
-    cost_ceiling,
+    ceiling_of,
     usable,
 )
-
-# name: (integer?, lower, upper, lower inclusive, upper inclusive)
-_RANGES: dict[str, tuple[bool, float, float, bool, bool]] = {
-    "population_size": (True, 2, 100_000, True, True),
-    "generations": (True, 1, 100_000, True, True),
-    "crossover_probability": (False, 0.0, 1.0, True, True),
-    "mutation_probability": (False, 0.0, 1.0, True, True),
-    "bits_per_parameter": (True, 1, 32, True, True),
-    "immigration_fraction": (False, 0.0, 1.0, True, True),
-    "scaling_multiple": (False, 1.0, 10.0, False, True),
-    "penalty_fraction": (False, 0.0, 1.0, True, False),
-    "seed": (True, 0, 2**63 - 1, True, True),
-}
-
-
-@dataclass(frozen=True)
-class GeneticSettings:
-    """GA parameters; defaults are the paper's typical set (section 5) and eq 42's f_max/20.
-
-    ``generations`` counts evaluated populations (generation 0 is the random initial
-    one), so a run makes ``population_size * generations`` evaluations.
-    ``scaling_multiple``: the best individual's expected copies after linear scaling.
-    ``immigration_fraction``: share of each new population replaced by random genomes.
-    ``penalty_fraction``: torque penalty ``f_p = penalty_fraction * f_max`` (eq 42).
-    """
-
-    population_size: int = 50
-    generations: int = 40
-    crossover_probability: float = 0.8
-    mutation_probability: float = 0.03
-    bits_per_parameter: int = 10
-    immigration_fraction: float = 0.1
-    scaling_multiple: float = 2.0
-    penalty_fraction: float = 0.05
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        for name, (integer, lo, hi, lo_in, hi_in) in _RANGES.items():
-            value = getattr(self, name)
-            allowed = f"{'[' if lo_in else '('}{lo}, {hi}{']' if hi_in else ')'}"
-            kind = "an integer" if integer else "a number"
-            numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-            if not numeric or (integer and not isinstance(value, int)):
-                raise SettingsError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
-            inside = (value >= lo if lo_in else value > lo) and (
-                value <= hi if hi_in else value < hi
-            )
-            if not (math.isfinite(value) and inside):
-                raise SettingsError(f"ga.{name} must be {kind} in {allowed}, got {value!r}")
-            if not integer:
-                object.__setattr__(self, name, float(value))
-
-    @property
-    def immigrant_count(self) -> int:
-        """Genomes replaced by immigrants per generation: nearest integer, halves up."""
-        return int(math.floor(self.immigration_fraction * self.population_size + 0.5))
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-JSON form, the inverse of :meth:`from_dict`."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, values: Mapping[str, Any] | None) -> GeneticSettings:
-        """Build from a mapping of overrides; unknown keys are refused by name.
-
-        Integral floats (``50.0``) are accepted for the integer fields.
-        """
-        values = dict(values or {})
-        unknown = sorted(set(values) - set(_RANGES))
-        if unknown:
-            raise SettingsError(
-                f"unknown ga parameter(s) {unknown}; expected some of {sorted(_RANGES)}"
-            )
-        for name, value in values.items():
-            integral_float = isinstance(value, float) and value.is_integer()
-            if _RANGES[name][0] and integral_float:
-                values[name] = int(value)
-        return cls(**values)
+from mobman_ros.core.optimizers.genetic_settings import GeneticSettings
 
 
 def decode(
@@ -122,16 +43,33 @@ def decode(
     integer ``k`` in ``[0, 2**bits - 1]`` maps to ``lower + (upper - lower) k / (2**bits - 1)``.
     """
     genomes = np.asarray(genomes)
-    n = genomes.shape[0]
     dimension = lower.size
     if genomes.shape[1:] != (dimension * bits_per_parameter,):
         raise SettingsError(
             f"genomes must be (n, {dimension * bits_per_parameter}), got {genomes.shape}"
         )
-    weights = 2.0 ** np.arange(bits_per_parameter - 1, -1, -1)
-    k = genomes.reshape(n, dimension, bits_per_parameter).astype(float) @ weights
-    t = k / (2.0**bits_per_parameter - 1.0)
-    return np.clip(lower * (1.0 - t) + upper * t, lower, upper)
+    return _Decoder(lower, upper, bits_per_parameter)(genomes)
+
+
+class _Decoder:
+    """:func:`decode` for one run's bounds ``lower, upper: (D,)`` and bits, its weights
+    made once; unchecked: genomes must be ``(n, D * bits)``."""
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, bits_per_parameter: int) -> None:
+        self.lower, self.upper, self.bits = lower, upper, bits_per_parameter
+        self.weights = 2.0 ** np.arange(bits_per_parameter - 1, -1, -1)
+        self.top = 2.0**bits_per_parameter - 1.0
+
+    def __call__(self, genomes: np.ndarray) -> np.ndarray:
+        """Parameters ``(n, D)`` of genomes ``(n, D * bits)`` (compiled where numba is)."""
+        if COMPILED:
+            genomes = np.ascontiguousarray(genomes)
+            x = ga_kernels.decode_genomes(genomes, self.lower, self.upper, self.bits)
+            return np.clip(x, self.lower, self.upper)
+        n = genomes.shape[0]
+        k = genomes.reshape(n, self.lower.size, self.bits).astype(float) @ self.weights
+        t = k / self.top
+        return np.clip(self.lower * (1.0 - t) + self.upper * t, self.lower, self.upper)
 
 
 def encode(
@@ -159,30 +97,61 @@ def fitness(evaluation: Evaluation, penalty_fraction: float) -> np.ndarray:
     the largest, so every valid ``F > 0``); ``f_p = penalty_fraction * f_max`` where a
     torque bound breaks, else 0.
     """
-    valid = usable(evaluation)
-    f_max = cost_ceiling(evaluation.cost, valid, penalty_fraction)
+    violation = getattr(evaluation, "violation", None)
+    checked = Evaluation(
+        cost=np.asarray(evaluation.cost, dtype=float),
+        valid=np.asarray(evaluation.valid, dtype=bool),
+        torque_ok=np.asarray(evaluation.torque_ok, dtype=bool),
+        violation=None if violation is None else np.asarray(violation, dtype=float),
+    )
+    return _fitness(checked, usable(checked), penalty_fraction)
+
+
+def _fitness(evaluation: Evaluation, valid: np.ndarray, penalty_fraction: float) -> np.ndarray:
+    """:func:`fitness` of an evaluation of float/bool arrays whose ``usable`` is ``valid``."""
+    good = evaluation.cost[valid]
+    if not good.size:
+        return _graded_invalid(evaluation, valid)
+    f_max = ceiling_of(float(good.max()), float(good.min()), penalty_fraction)
+    if COMPILED:  # the same arithmetic, compiled
+        violation = getattr(evaluation, "violation", None)
+        graded = violation is not None
+        return ga_kernels.graded_fitness(
+            evaluation.cost,
+            valid,
+            evaluation.torque_ok,
+            violation if graded else _NO_VIOLATION,
+            graded,
+            f_max,
+            penalty_fraction * f_max,
+        )
     graded = _graded_invalid(evaluation, valid)
-    if math.isnan(f_max):
-        return graded
-    penalty = np.where(np.asarray(evaluation.torque_ok, dtype=bool), 0.0, penalty_fraction * f_max)
-    cost = np.where(valid, evaluation.cost, 0.0)
-    raw = np.where(valid, f_max - cost - penalty, 0.0)
+    values = f_max - good
+    breaks = ~evaluation.torque_ok[valid]
+    if breaks.any():
+        values[breaks] -= penalty_fraction * f_max
+    raw = np.zeros(valid.shape)
+    raw[valid] = values
     if graded.any():
         # invalid individuals graded by their violation, all below the least valid F
-        floor = 0.5 * float(raw[valid].min())
-        raw = np.where(valid, raw, floor * graded)
+        floor = 0.5 * float(values.min())
+        raw[~valid] = floor * graded[~valid]
     return raw
+
+
+_NO_VIOLATION = np.empty(0)
 
 
 def _graded_invalid(evaluation: Evaluation, valid: np.ndarray) -> np.ndarray:
     """``1 / (1 + violation)`` for the invalid individuals of an evaluation that grades them
-    (``Evaluation.violation``), 0 elsewhere; all zeros when it does not (the paper's rule)."""
+    (``Evaluation.violation``, a float array), 0 elsewhere; all zeros when it does not (the
+    paper's rule)."""
+    graded = np.zeros(valid.shape)
     violation = getattr(evaluation, "violation", None)
-    if violation is None:
-        return np.zeros(valid.shape)
-    violation = np.asarray(violation, dtype=float)
-    ok = ~valid & np.isfinite(violation)
-    return np.where(ok, 1.0 / (1.0 + np.where(ok, violation, 0.0)), 0.0)
+    if violation is not None:
+        ok = ~valid & np.isfinite(violation)
+        graded[ok] = 1.0 / (1.0 + violation[ok])
+    return graded
 
 
 def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
@@ -193,12 +162,17 @@ def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
     minimum below 0, the scaling is instead the steepest that maps the minimum to 0
     (still keeping the mean). ``raw: (P,)`` non-negative, returns ``(P,)``.
     """
-    raw = np.asarray(raw, dtype=float)
+    return _scale_fitness(np.asarray(raw, dtype=float), multiple)
+
+
+def _scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
+    """:func:`scale_fitness` of a float array ``raw: (P,)``."""
     live = raw > 0
-    if not live.any():
-        return np.zeros_like(raw)
     f = raw[live]
-    avg, f_max, f_min = float(f.mean()), float(f.max()), float(f.min())
+    if not f.size:
+        return np.zeros_like(raw)
+    # the mean as ndarray.mean computes it (the pairwise sum over the count), less overhead
+    avg, f_max, f_min = float(f.sum()) / f.size, float(f.max()), float(f.min())
     if f_max - avg <= 1e-12 * abs(avg):
         return raw.copy()
     if f_min > (multiple * avg - f_max) / (multiple - 1.0):
@@ -209,6 +183,8 @@ def scale_fitness(raw: np.ndarray, multiple: float) -> np.ndarray:
         delta = avg - f_min
         a = avg / delta
         b = -f_min * avg / delta
+    if COMPILED:  # the same products and sums, compiled
+        return ga_kernels.linear_scaled(raw, a, b)
     out = np.zeros_like(raw)
     out[live] = np.maximum(a * f + b, 0.0)
     return out
@@ -235,9 +211,22 @@ def stochastic_remainder_selection(
         raise SettingsError("fitness must be finite and >= 0 for selection")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise SettingsError(f"selection count n must be an integer >= 0, got {n!r}")
+    return _select(fitness, n, rng)
+
+
+def _select(fitness: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """:func:`stochastic_remainder_selection` of a checked ``fitness: (P,)``."""
     total = fitness.sum()
     if total <= 0:
         return rng.integers(0, fitness.size, size=n)
+    if COMPILED:  # the same arithmetic and draws, compiled
+        expected, counts = ga_kernels.remainder_counts(fitness, n, float(total))
+        remaining = int(n - counts.sum())
+        order = rng.permutation(fitness.size) if remaining > 0 else np.empty(0, np.int64)
+        start = rng.random() if remaining > 0 else 0.0
+        return rng.permutation(
+            ga_kernels.remainder_winners(expected, counts, order, remaining, start)
+        )
     expected = n * fitness / total
     counts = np.floor(expected).astype(np.int64)
     remaining = int(n - counts.sum())
@@ -255,10 +244,15 @@ def stochastic_remainder_selection(
 def immigrate(genomes: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
     """Copy of ``genomes (n, L)`` with ``count`` random rows replaced by random genomes."""
     out = genomes.copy()
+    _immigrate_into(out, count, rng)
+    return out
+
+
+def _immigrate_into(genomes: np.ndarray, count: int, rng: np.random.Generator) -> None:
+    """:func:`immigrate` in place."""
     if count > 0:
         rows = rng.choice(genomes.shape[0], size=count, replace=False)
-        out[rows] = rng.integers(0, 2, size=(count, genomes.shape[1]), dtype=np.uint8)
-    return out
+        genomes[rows] = rng.integers(0, 2, size=(count, genomes.shape[1]), dtype=np.uint8)
 
 
 def single_point_crossover(
@@ -271,22 +265,46 @@ def single_point_crossover(
     last row and uncrossed pairs pass unchanged. Pair the rows at random beforehand.
     """
     out = genomes.copy()
+    _cross_in_place(out, probability, rng)
+    return out
+
+
+def _cross_in_place(genomes: np.ndarray, probability: float, rng: np.random.Generator) -> None:
+    """:func:`single_point_crossover` in place: the crossed pairs swap their tails."""
     pairs, length = genomes.shape[0] // 2, genomes.shape[1]
     if pairs == 0 or length < 2:
-        return out
-    first, second = genomes[0 : 2 * pairs : 2], genomes[1 : 2 * pairs : 2]
+        return
     crossed = rng.random(pairs) < probability
     cut = rng.integers(1, length, size=pairs)
+    if _compiled_for(genomes):
+        ga_kernels.cross_tails(genomes, crossed, cut)
+        return
+    first, second = genomes[0 : 2 * pairs : 2], genomes[1 : 2 * pairs : 2]  # views
     tail = (np.arange(length)[None, :] >= cut[:, None]) & crossed[:, None]
-    out[0 : 2 * pairs : 2] = np.where(tail, second, first)
-    out[1 : 2 * pairs : 2] = np.where(tail, first, second)
-    return out
+    heads = first.copy()
+    np.copyto(first, second, where=tail)
+    np.copyto(second, heads, where=tail)
 
 
 def mutate(genomes: np.ndarray, probability: float, rng: np.random.Generator) -> np.ndarray:
     """Copy of ``genomes (n, L)`` with each bit flipped independently with ``probability``."""
-    flips = rng.random(genomes.shape) < probability
-    return genomes ^ flips.astype(genomes.dtype)
+    out = genomes.copy()
+    _mutate_in_place(out, probability, rng)
+    return out
+
+
+def _mutate_in_place(genomes: np.ndarray, probability: float, rng: np.random.Generator) -> None:
+    """:func:`mutate` in place."""
+    draws = rng.random(genomes.shape)
+    if _compiled_for(genomes):
+        ga_kernels.flip_bits(genomes, draws, probability)
+    else:
+        genomes ^= (draws < probability).astype(genomes.dtype)
+
+
+def _compiled_for(genomes: np.ndarray) -> bool:
+    """Whether the compiled operators take ``genomes`` (numba there, C-ordered uint8)."""
+    return COMPILED and genomes.dtype == np.uint8 and genomes.flags.c_contiguous
 
 
 def next_population(
@@ -296,14 +314,21 @@ def next_population(
     rng: np.random.Generator,
 ) -> np.ndarray:
     """The new ``(n, L)`` population from an evaluated one (sections 4b-4e)."""
-    n = genomes.shape[0]
-    scaled = scale_fitness(
-        fitness(evaluation, settings.penalty_fraction), settings.scaling_multiple
-    )
-    pool = genomes[stochastic_remainder_selection(scaled, n, rng)]  # random order: pairs
-    pool = single_point_crossover(pool, settings.crossover_probability, rng)
-    pool = mutate(pool, settings.mutation_probability, rng)
-    return immigrate(pool, settings.immigrant_count, rng)
+    raw = fitness(evaluation, settings.penalty_fraction)
+    return _breed(genomes, raw, settings, rng)
+
+
+def _breed(
+    genomes: np.ndarray, raw: np.ndarray, settings: GeneticSettings, rng: np.random.Generator
+) -> np.ndarray:
+    """:func:`next_population` from the raw fitness ``raw: (n,)`` (eq 42) of ``genomes``:
+    the operators in place on the selected pool, no checks (the run's own inputs)."""
+    scaled = _scale_fitness(raw, settings.scaling_multiple)
+    pool = genomes[_select(scaled, genomes.shape[0], rng)]  # a copy, in random order: pairs
+    _cross_in_place(pool, settings.crossover_probability, rng)
+    _mutate_in_place(pool, settings.mutation_probability, rng)
+    _immigrate_into(pool, settings.immigrant_count, rng)
+    return pool
 
 
 def run_genetic(
@@ -335,15 +360,18 @@ def run_genetic(
     if initial is not None and len(initial):
         seeded = encode(np.asarray(initial, dtype=float)[:n], lower, upper, bits)
         genomes[: len(seeded)] = seeded
+    decoder = _Decoder(lower, upper, bits)
     for generation in range(settings.generations):
         if search.stop_requested():
             break
-        x = decode(genomes, lower, upper, bits)
-        evaluation = search.evaluate(x)
-        search.archive.add(x, evaluation)
-        search.record(evaluation)
+        x = decoder(genomes)
+        evaluation = search.evaluate(x)  # checked: float and bool arrays
+        mask = usable(evaluation)
+        search.archive.add(x, evaluation, mask)
+        search.record(evaluation, mask=mask)
         if generation + 1 < settings.generations:
-            genomes = next_population(genomes, evaluation, settings, rng)
+            raw = _fitness(evaluation, mask, settings.penalty_fraction)
+            genomes = _breed(genomes, raw, settings, rng)
     return search.result()
 
 

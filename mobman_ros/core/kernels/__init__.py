@@ -82,9 +82,16 @@ def warm_up() -> None:
     generalized_forces(chain, states, states, states)
     actuator_torques(chain, states, states, states)
     footprints_collide(np.zeros((1, 2)), np.zeros(1), 0.7, 0.5, obstacle_edges([]))
-    ga.decode_genomes(np.zeros((2, 4), np.uint8), np.zeros(2), np.ones(2), 2)
+    # the GA's own kernels (kernels/ga.py), with the argument types a search passes
+    genomes, flags = np.zeros((2, 4), np.uint8), np.ones(2, dtype=np.bool_)
+    ga.decode_genomes(genomes, np.zeros(2), np.ones(2), 2)
     expected, counts = ga.remainder_counts(np.ones(3), 2, 3.0)
     ga.remainder_winners(expected, counts, np.arange(3), 2, 0.5)
+    ga.cross_tails(genomes, flags[:1].copy(), np.ones(1, dtype=np.int64))
+    ga.flip_bits(genomes, np.ones((2, 4)), 0.5)
+    for graded in (True, False):
+        ga.graded_fitness(np.ones(2), flags, flags, np.zeros(2), graded, 2.0, 0.5)
+    ga.linear_scaled(np.ones(2), 1.0, 0.0)
 
 
 __all__ = [

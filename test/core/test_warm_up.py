@@ -4,13 +4,10 @@ to seconds on a fresh install, where the disk cache is empty)."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-
 import pytest
 
 from mobman_ros.core import kernels
+from support.processes import script_result
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 
@@ -41,15 +38,6 @@ print(json.dumps({"kernels": len(ready), "compiled_later": added}))
 
 
 def test_after_warm_up_planning_compiles_nothing(config_dir, repo_root):
-    done = subprocess.run(
-        [sys.executable, "-c", PROBE, str(config_dir / "scenarios")],
-        cwd=repo_root,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    found = json.loads(done.stdout.strip().splitlines()[-1])
+    found = script_result(PROBE, str(config_dir / "scenarios"), cwd=repo_root)
     assert found["kernels"] >= 20  # the probe sees the kernels (ga, general, paper, ...)
     assert found["compiled_later"] == {}

@@ -6,15 +6,12 @@ Benchmarks 6f)."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 
 import pytest
 
 from mobman_ros.nodes import dds_profile
-from support.processes import node_environment
+from support.processes import node_environment, script_result
 
 # A reader that prints when each "final" sample arrives (wall clock, ns).
 READER = """
@@ -102,15 +99,6 @@ def test_the_profile_sets_the_default_writers_heartbeat_period_only():
 def test_a_sample_a_stalled_reader_dropped_arrives_within_a_second(ros_env, repo_root):
     env = node_environment(ros_env, repo_root)
     assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(dds_profile.PROFILE_FILE)  # conftest
-    done = subprocess.run(
-        [sys.executable, "-c", WRITER, READER, str(TRIALS)],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=180,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    delays = json.loads(done.stdout.strip().splitlines()[-1])
+    delays = script_result(WRITER, READER, str(TRIALS), env=env)
     assert len(delays) == TRIALS
     assert max(delays) < 1.0, delays

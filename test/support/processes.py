@@ -11,6 +11,7 @@ checks what the node does with it, which a re-sent signal would hide.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -31,6 +32,24 @@ def node_environment(env: dict[str, str], repo_root: Path) -> dict[str, str]:
     env["OPENBLAS_NUM_THREADS"] = "1"
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(repo_root), env.get("PYTHONPATH")]))
     return env
+
+
+def script_result(
+    code: str, *args: str, env: dict[str, str] | None = None, cwd: Path | None = None
+) -> object:
+    """Run ``python -c code args...`` (180 s at most) and return the JSON its last stdout
+    line holds; fails with the end of its stderr when it exits non-zero."""
+    done = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        env=env,
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def clean_fastdds_shm() -> None:

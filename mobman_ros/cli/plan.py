@@ -7,6 +7,9 @@ Exit status: 0 with a plan written; 1 when no feasible plan was found (the reaso
 stderr, no plan file); 2 for bad input (arguments, scenario file, an unreachable path, a
 start on an obstacle, an unwritable output), reported as one line
 ``mobman-plan: error: <what is wrong>`` on stderr.
+
+The search uses every core the process may run on (``MOBMAN_ROS_THREADS=N`` sets N;
+``taskset`` narrows it): the same plan either way (:mod:`mobman_ros.core.threads`).
 """
 
 from __future__ import annotations

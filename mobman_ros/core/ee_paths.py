@@ -184,10 +184,14 @@ class EndEffectorPath:
         if self.join_duration <= 0.0:
             return self._whole().derivatives(t, count)
         join = self.join_duration
-        after = self.proper().derivatives(t - join, count)
-        before = _join_values(self.join_polynomial(), t, join, count)
-        joining = (t < join)[:, None]
-        return [np.where(joining, b, a) for b, a in zip(before, after, strict=True)]
+        # each piece evaluated at its own times only (every operation is per sample)
+        joining = t < join
+        after = self.proper().derivatives(t[~joining] - join, count)
+        before = _join_values(self.join_polynomial(), t[joining], join, count)
+        out = [np.empty(t.shape + (3,)) for _ in range(count + 1)]
+        for value, b, a in zip(out, before, after, strict=True):
+            value[joining], value[~joining] = b, a
+        return out
 
     def proper(self) -> SmoothPath:
         """The path proper after the join (from rest, its own clock starting at 0)."""

@@ -221,13 +221,22 @@ def polynomial_derivatives(coefficients: np.ndarray, t: np.ndarray, count: int) 
     Returns ``count + 1`` arrays (order 0 first).
     """
     c = np.asarray(coefficients, float)
-    t = np.asarray(t, float)
+    # the powers' coefficients one after another in memory: c[..., k] is a strided view
+    return _horner(np.ascontiguousarray(np.moveaxis(c, -1, 0)), np.asarray(t, float), count)
+
+
+def _horner(series: np.ndarray, t: np.ndarray, count: int) -> list[np.ndarray]:
+    """:func:`polynomial_derivatives` of the coefficients ``series`` (K, ...), power k at
+    ``series[k]``."""
+    shape = np.broadcast_shapes(series.shape[1:], t.shape)
     out = []
     for order in range(count + 1):
-        value = np.zeros(np.broadcast_shapes(c.shape[:-1], t.shape))
-        for k in range(c.shape[-1] - 1, order - 1, -1):  # Horner on the differentiated series
+        value = np.zeros(shape)
+        for k in range(series.shape[0] - 1, order - 1, -1):  # Horner on the derived series
             factor = math.perm(k, order)
-            value = value * t + factor * c[..., k]
+            # value * t + factor * c_k in place (the same two roundings); x 1 is exact
+            np.multiply(value, t, out=value)
+            value += series[k] if factor == 1 else factor * series[k]
         out.append(value)
     return out
 
@@ -324,6 +333,14 @@ class QuinticSpline:
             object.__setattr__(self, "_coefficients", cached)
         return cached
 
+    def _series(self) -> np.ndarray:
+        """:meth:`coefficients` power first, (6, N - 1, D), contiguous (built once)."""
+        cached = self.__dict__.get("_power_first")
+        if cached is None:
+            cached = np.ascontiguousarray(np.moveaxis(self.coefficients(), -1, 0))
+            object.__setattr__(self, "_power_first", cached)
+        return cached
+
     def derivatives(self, t: np.ndarray, count: int = 4, side: str = "right") -> list[np.ndarray]:
         """Value and ``count`` derivatives at ``t`` (S,): ``count + 1`` arrays (S, D).
 
@@ -336,6 +353,6 @@ class QuinticSpline:
         k = np.searchsorted(knots, clamped, side="right" if side == "right" else "left") - 1
         k = np.clip(k, 0, knots.size - 2)
         local = (clamped - knots[k])[:, None]
-        out = polynomial_derivatives(self.coefficients()[k], local, count)
+        out = _horner(np.take(self._series(), k, axis=1), local, count)
         outside = ((t < knots[0]) | (t > knots[-1]))[:, None]
         return [out[0]] + [np.where(outside, 0.0, d) for d in out[1:]]

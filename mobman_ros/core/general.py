@@ -113,11 +113,15 @@ def start_profile(rate: float, acceleration: float, settle: np.ndarray, t: np.nd
     """
     tau = np.asarray(settle, float)[:, None]
     t = np.asarray(t, float)[None, :]
-    u = np.clip(t / tau, 0.0, 1.0)
     inside = t < tau
-    w = np.where(inside, 1 - u**4 * (35 - 84 * u + 70 * u * u - 20 * u**3), 0.0)
-    w_1 = np.where(inside, -140 * u**3 * (1 - u) ** 3 / tau, 0.0)
-    w_2 = np.where(inside, -420 * u * u * (1 - u) ** 2 * (1 - 2 * u) / tau**2, 0.0)
+    # the window at the samples inside it only (0 after), each power taken once
+    tau_in = np.broadcast_to(tau, inside.shape)[inside]
+    u = np.clip(np.broadcast_to(t, inside.shape)[inside] / tau_in, 0.0, 1.0)
+    u_3, rest = u**3, 1 - u
+    w, w_1, w_2 = (np.zeros(inside.shape) for _ in range(3))
+    w[inside] = 1 - u**4 * (35 - 84 * u + 70 * u * u - 20 * u_3)
+    w_1[inside] = -140 * u_3 * rest**3 / tau_in
+    w_2[inside] = -420 * u * u * rest**2 * (1 - 2 * u) / tau_in**2
     p, p_1, p_2 = rate * t + 0.5 * acceleration * t * t, rate + acceleration * t, acceleration
     return p * w, p_1 * w + p * w_1, p_2 * w + 2 * p_1 * w_1 + p * w_2
 

@@ -68,8 +68,7 @@ def check_request(problem: PlanningProblem) -> None:
     output sample."""
     check_heights(problem.robot, problem.via_times, problem.via_ee[0], problem.branch)
     times = sample_times(problem.scenario.duration, problem.scenario.output_dt)
-    ee = problem.path.sample(times)[0]
-    blocking_obstacle(problem.robot, times, ee, problem.scenario.obstacles)
+    blocking_obstacle(problem.robot, times, problem.output_ee[0], problem.scenario.obstacles)
 
 
 def check_heights(robot: RobotParams, times: np.ndarray, ee: np.ndarray, branch: float) -> None:

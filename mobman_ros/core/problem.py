@@ -103,7 +103,9 @@ class PlanningProblem:
         self.via_times = np.linspace(0.0, scenario.duration, n)
         self.via_ee = self.path.sample(self.via_times)
         times = sample_times(scenario.duration, scenario.output_dt)
-        self._check_height_reach(self.path.sample(times)[0][:, 2])
+        # the path at the output samples, m: (S, 3) each (position, velocity, acceleration)
+        self.output_ee = self.path.sample(times)
+        self._check_height_reach(self.output_ee[0][:, 2])
         start = scenario.start
         self.q0 = start_configuration(
             self.robot, (start.x, start.y, start.heading), self.via_ee[0][0], start.elbow

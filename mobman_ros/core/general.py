@@ -146,10 +146,14 @@ def shape_basis(duration: float, t: np.ndarray, terms: int = SHAPE_TERMS) -> Pro
     w = duration / (terms + 1)
     centres = w * np.arange(1, terms + 1)
     s = (np.asarray(t, float)[None, :] - centres[:, None]) / w
-    g = np.where(np.abs(s) < 1.0, 1.0 - s * s, 0.0)
-    pos = g**5
-    vel = -10.0 * s * g**4 / w
-    acc = (-10.0 * g**4 + 80.0 * s * s * g**3) / w**2
+    support = np.abs(s) < 1.0
+    g = np.where(support, 1.0 - s * s, 0.0)
+    # the powers on each bump's support only (0 ** n is exactly 0 off it)
+    g_in = g[support]
+    g_3, g_4, pos = (np.zeros(g.shape) for _ in range(3))
+    g_3[support], g_4[support], pos[support] = g_in**3, g_in**4, g_in**5
+    vel = -10.0 * s * g_4 / w
+    acc = (-10.0 * g_4 + 80.0 * s * s * g_3) / w**2
     return pos, vel, acc
 
 
@@ -276,7 +280,7 @@ class GeneralMotion:
         elif fine:
             times, basis = self.fine_times, self.basis_fine
         k = self.terms
-        sigma = goal_profile(T, times)
+        sigma = self._sigma_fine if fine and not via else goal_profile(T, times)
         out = []
         for goal, amplitudes, (q0, v0, a0) in (
             (x[:, 0], x[:, 2 : 2 + k], self.start_heading),

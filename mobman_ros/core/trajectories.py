@@ -75,9 +75,14 @@ def interpolate_quintic(
     times = np.asarray(times, float)
     t = np.clip(np.asarray(t, float), times[0], times[-1])
     k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
-    h = (times[k + 1] - times[k])[:, None]
-    coeffs = quintic_coefficients(pos[k], pos[k + 1], h, acc[k], acc[k + 1], vel[k], vel[k + 1])
-    return evaluate_quintic(coeffs, (t - times[k])[:, None])
+    if times.size < 2:  # no interval: as below, query by query
+        h = (times[k + 1] - times[k])[:, None]
+        coeffs = quintic_coefficients(pos[k], pos[k + 1], h, acc[k], acc[k + 1], vel[k], vel[k + 1])
+        return evaluate_quintic(coeffs, (t - times[k])[:, None])
+    # each interval's quintic once (S - 1, D, 6), then the query's interval's
+    h = np.diff(times)[:, None]
+    coeffs = quintic_coefficients(pos[:-1], pos[1:], h, acc[:-1], acc[1:], vel[:-1], vel[1:])
+    return evaluate_quintic(np.take(coeffs, k, axis=0), (t - times[k])[:, None])
 
 
 def clamped_spline_slopes(

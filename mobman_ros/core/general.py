@@ -113,11 +113,15 @@ def start_profile(rate: float, acceleration: float, settle: np.ndarray, t: np.nd
     """
     tau = np.asarray(settle, float)[:, None]
     t = np.asarray(t, float)[None, :]
-    u = np.clip(t / tau, 0.0, 1.0)
     inside = t < tau
-    w = np.where(inside, 1 - u**4 * (35 - 84 * u + 70 * u * u - 20 * u**3), 0.0)
-    w_1 = np.where(inside, -140 * u**3 * (1 - u) ** 3 / tau, 0.0)
-    w_2 = np.where(inside, -420 * u * u * (1 - u) ** 2 * (1 - 2 * u) / tau**2, 0.0)
+    # the window at the samples inside it only (0 after), each power taken once
+    tau_in = np.broadcast_to(tau, inside.shape)[inside]
+    u = np.clip(np.broadcast_to(t, inside.shape)[inside] / tau_in, 0.0, 1.0)
+    u_3, rest = u**3, 1 - u
+    w, w_1, w_2 = (np.zeros(inside.shape) for _ in range(3))
+    w[inside] = 1 - u**4 * (35 - 84 * u + 70 * u * u - 20 * u_3)
+    w_1[inside] = -140 * u_3 * rest**3 / tau_in
+    w_2[inside] = -420 * u * u * rest**2 * (1 - 2 * u) / tau_in**2
     p, p_1, p_2 = rate * t + 0.5 * acceleration * t * t, rate + acceleration * t, acceleration
     return p * w, p_1 * w + p * w_1, p_2 * w + 2 * p_1 * w_1 + p * w_2
 
@@ -142,10 +146,14 @@ def shape_basis(duration: float, t: np.ndarray, terms: int = SHAPE_TERMS) -> Pro
     w = duration / (terms + 1)
     centres = w * np.arange(1, terms + 1)
     s = (np.asarray(t, float)[None, :] - centres[:, None]) / w
-    g = np.where(np.abs(s) < 1.0, 1.0 - s * s, 0.0)
-    pos = g**5
-    vel = -10.0 * s * g**4 / w
-    acc = (-10.0 * g**4 + 80.0 * s * s * g**3) / w**2
+    support = np.abs(s) < 1.0
+    g = np.where(support, 1.0 - s * s, 0.0)
+    # the powers on each bump's support only (0 ** n is exactly 0 off it)
+    g_in = g[support]
+    g_3, g_4, pos = (np.zeros(g.shape) for _ in range(3))
+    g_3[support], g_4[support], pos[support] = g_in**3, g_in**4, g_in**5
+    vel = -10.0 * s * g_4 / w
+    acc = (-10.0 * g_4 + 80.0 * s * s * g_3) / w**2
     return pos, vel, acc
 
 
@@ -272,7 +280,7 @@ class GeneralMotion:
         elif fine:
             times, basis = self.fine_times, self.basis_fine
         k = self.terms
-        sigma = goal_profile(T, times)
+        sigma = self._sigma_fine if fine and not via else goal_profile(T, times)
         out = []
         for goal, amplitudes, (q0, v0, a0) in (
             (x[:, 0], x[:, 2 : 2 + k], self.start_heading),

@@ -61,6 +61,10 @@ class Backend(Protocol):
     ) -> np.ndarray:
         """Actuator torques (..., 5) N m of states (..., 6)."""
 
+    def distinct_rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The distinct rows of x (P, D) in lexicographic order and, per row of x, the index
+        of its copy among them (:func:`distinct_rows`)."""
+
     def step_platforms(self, *args, **kwargs) -> Arrays:
         """:func:`mobman_ros.core.kernels.step_platforms`."""
 
@@ -99,10 +103,14 @@ class NumpyBackend:
     ) -> np.ndarray:
         return dynamics.actuator_torques(problem.robot, q, qd, qdd)
 
+    def distinct_rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return distinct_rows(x)
+
 
 class CompiledBackend:
     """The numba kernels, with the problem's :class:`kernels.Constants` built once and kept
-    on the problem (and on each general motion model, whose joint bounds are narrower)."""
+    on the problem (and each general motion model's kernel arguments, with its narrower
+    joint bounds, kept on the motion)."""
 
     name = "compiled"
     step_platforms = staticmethod(kernels.step_platforms)
@@ -138,12 +146,10 @@ class CompiledBackend:
         arguments = motion.__dict__.get("_kernel_arguments")
         if arguments is not None:
             return arguments
-        constants = motion.__dict__.get("_kernel_constants")
-        if constants is None:
-            constants = self.constants(motion.problem)._replace(
-                bounds=np.ascontiguousarray(motion._arm_limits)
-            )
-            motion.__dict__["_kernel_constants"] = constants
+        # the problem's constants with the motion's own (narrower) joint bounds
+        constants = self.constants(motion.problem)._replace(
+            bounds=np.ascontiguousarray(motion._arm_limits)
+        )
         fixed = (
             constants,
             motion.fine_times,
@@ -171,6 +177,22 @@ class CompiledBackend:
         flat = [np.ascontiguousarray(a.reshape(-1, 6)) for a in (q, qd, qdd)]
         chain = self.constants(problem).chain
         return kernels.actuator_torques(chain, *flat).reshape(shape + (5,))
+
+    def distinct_rows(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return kernels.ga.distinct_rows(np.ascontiguousarray(x))
+
+
+def distinct_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of x (P, D) and, per row of x, the index of its copy among them
+    (as ``np.unique(x, axis=0, return_inverse=True)``, in lexicographic order, at a
+    fraction of its cost for small batches)."""
+    order = np.lexsort(x.T[::-1])
+    rows = x[order]
+    new = np.ones(len(order), dtype=bool)
+    new[1:] = np.any(rows[1:] != rows[:-1], axis=1)
+    inverse = np.empty(len(order), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return rows[new], inverse
 
 
 NUMPY = NumpyBackend()

@@ -38,7 +38,6 @@ from mobman_ros.core.inverse_kinematics import (
     whole_body_state,
     wrap_angle,
 )
-from mobman_ros.core.kernels import ga as ga_kernels
 from mobman_ros.core.optimizers.base import Evaluation
 from mobman_ros.core.scenario import Scenario
 from mobman_ros.core.trajectories import (
@@ -229,10 +228,7 @@ class PlanningProblem:
     def _evaluate_general(self, x: np.ndarray) -> ProblemEvaluation:
         """The general method's evaluation: the sampled motion's cost and violations."""
         # a GA population repeats individuals (selection copies): evaluate each one once
-        if self.backend.name == "compiled":
-            unique, inverse = ga_kernels.distinct_rows(np.ascontiguousarray(x))
-        else:
-            unique, inverse = _distinct_rows(x)
+        unique, inverse = self.backend.distinct_rows(x)
         figures = self.general.figures(unique)
         cost, valid, violation, total_torque, w_sum = (a[inverse] for a in figures)
         if violation.size and violation.min() < self.closest[0]:
@@ -311,19 +307,6 @@ class PlanningProblem:
         valid = elbow_ok & speed_ok & in_bounds & np.all(np.isfinite(qdd), axis=-1)
         tau = actuator_torques(self.robot, q, qd, qdd)
         return WholeBodyMotion(times, q, qd, qdd, tau, ee_pos, valid)
-
-
-def _distinct_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct rows of x (P, D) and, per row of x, the index of its copy among them
-    (as ``np.unique(x, axis=0, return_inverse=True)``, in lexicographic order, at a
-    fraction of its cost for small batches)."""
-    order = np.lexsort(x.T[::-1])
-    rows = x[order]
-    new = np.ones(len(order), dtype=bool)
-    new[1:] = np.any(rows[1:] != rows[:-1], axis=1)
-    inverse = np.empty(len(order), dtype=np.int64)
-    inverse[order] = np.cumsum(new) - 1
-    return rows[new], inverse
 
 
 def _at(profile: Profile, index: int) -> Profile:

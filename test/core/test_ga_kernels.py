@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from mobman_ros.core import kernels
+from mobman_ros.core.backends import distinct_rows as _distinct_rows
 from mobman_ros.core.kernels import ga
 from mobman_ros.core.optimizers import genetic
-from mobman_ros.core.problem import _distinct_rows
 
 pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
 

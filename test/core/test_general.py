@@ -203,7 +203,7 @@ def test_a_hits_depth_is_the_footprints_overlap_with_the_obstacle():
 
 
 def test_distinct_rows_match_numpys_unique():
-    from mobman_ros.core.problem import _distinct_rows
+    from mobman_ros.core.backends import distinct_rows as _distinct_rows
 
     rng = np.random.default_rng(6)
     for _ in range(50):

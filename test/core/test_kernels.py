@@ -289,8 +289,8 @@ def test_the_general_method_runs_on_the_problems_backend():
     np.testing.assert_array_equal(compiled.valid, reference.valid)
     _assert_close(reference.cost, compiled.cost)
     assert "_kernel_constants" not in numpy_problem.__dict__
-    assert "_kernel_constants" not in general.__dict__
-    assert "_kernel_constants" in problem.general.__dict__
+    assert "_kernel_arguments" not in general.__dict__
+    assert "_kernel_arguments" in problem.general.__dict__
 
 
 def test_kernel_constants_are_the_dynamics_chain(problem):

@@ -77,21 +77,14 @@ def main(argv: list[str] | None = None) -> int:
         if 6 in rows:
             count = args.requests or (12 if quick else robustness.COUNT)
             results["robustness"] = robustness.measure(count)
-    cores = len(os.sched_getaffinity(0))
+    cores = threads.available_cores()
     if 6 in rows and cores > 1:
         # the default planner as a library or mobman-plan runs it, outside the one-core pin:
         # a population split over every core (core/threads; set explicitly, whatever
         # MOBMAN_ROS_THREADS the caller has)
         label = f"general, {cores} threads (every core: the default)"
-        before = os.environ.get(threads.THREADS_VARIABLE)
-        os.environ[threads.THREADS_VARIABLE] = str(cores)
-        try:
+        with threads.using(cores):
             block = robustness.measure(count, methods=("general",))
-        finally:
-            if before is None:
-                os.environ.pop(threads.THREADS_VARIABLE)
-            else:
-                os.environ[threads.THREADS_VARIABLE] = before
         results["robustness"]["methods"][label] = block["methods"]["general"]
     if 5 in rows:
         results["node_latency"] = node.measure()

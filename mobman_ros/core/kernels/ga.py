@@ -60,7 +60,7 @@ def lexicographic_order(x: np.ndarray) -> np.ndarray:
 def distinct_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The distinct rows of ``x: (N, D)`` in lexicographic order (each the first of its
     copies) and per row of x the index of its copy among them: what
-    ``problem._distinct_rows`` computes with numpy."""
+    ``backends.distinct_rows`` computes with numpy."""
     n, d = x.shape
     order = lexicographic_order(x)
     inverse = np.empty(n, dtype=np.int64)

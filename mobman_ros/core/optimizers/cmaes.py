@@ -207,14 +207,16 @@ def _batch(
     budget: int,
     settings: GeneticSettings,
     pending: list,
+    span: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, object]:
     """One batch of a run: the strategy's samples z (box units, cut to the budget left), their
-    parameters x in the search's box, evaluated and archived. The evaluation joins
-    ``pending`` (modified in place), which becomes a history record (and is emptied) each time
-    the evaluations pass a multiple of ``settings.population_size``, or at the budget."""
+    parameters x in the search's box (``span``: its width per parameter, :func:`_begin`'s),
+    evaluated and archived. The evaluation joins ``pending`` (modified in place), which
+    becomes a history record (and is emptied) each time the evaluations pass a multiple of
+    ``settings.population_size``, or at the budget."""
     z = strategy.ask(rng)[: budget - search.evaluations]
     lower, upper = search.lower, search.upper
-    x = np.clip(lower + np.where(upper > lower, upper - lower, 1.0) * reflect(z), lower, upper)
+    x = np.clip(lower + span * reflect(z), lower, upper)
     evaluation = search.evaluate(x)
     search.archive.add(x, evaluation)
     pending.append(evaluation)
@@ -253,7 +255,7 @@ def run_seeded_cmaes(
         strategy = CmaStrategy(mean, SIGMA, POPULATION)
         length = run_generations(lower.size)
         while search.evaluations < budget and not search.stop_requested():
-            z, x, evaluation = _batch(search, strategy, rng, budget, settings, pending)
+            z, x, evaluation = _batch(search, strategy, rng, budget, settings, pending, span)
             found = found or bool(usable(evaluation).any())
             done = search.evaluations
             if len(x) < strategy.lam:
@@ -293,7 +295,7 @@ def run_local_cmaes(
     while search.evaluations < budget and not search.stop_requested():
         strategy = CmaStrategy(best_z, sigma, POPULATION)
         while search.evaluations < budget and not search.stop_requested():
-            z, x, evaluation = _batch(search, strategy, rng, budget, settings, pending)
+            z, x, evaluation = _batch(search, strategy, rng, budget, settings, pending, span)
             keys = feasibility_keys(evaluation)
             k = int(np.argmin(keys))
             ok = bool(usable(evaluation)[k])
